@@ -1,0 +1,312 @@
+"""The muscle's parameter record: one schema for the YAML file, the ROS node and the CLI.
+
+Every parameter is described once, in :data:`PARAMETER_SPECS`, with its paper symbol, SI
+unit and allowed range; :class:`MuscleParameters` validates itself against that list on
+construction, and the ROS parameter descriptors and CLI ``--set`` keys are generated from
+it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import numbers
+import re
+import sys
+from pathlib import Path
+from typing import Any, Mapping, NamedTuple
+
+import yaml
+
+#: The ROS node name under which the parameter file keeps its values.
+NODE_NAME = 'muscle_node'
+
+#: Where the prototype's parameter file is looked for: the source tree's ``config/``, then
+#: ``<prefix>/share/sfm_muscle/config/`` where both ``pip install`` and the ROS package
+#: install it.
+PROTOTYPE_CANDIDATES = (
+    Path(__file__).resolve().parent.parent / 'config' / 'prototype.yaml',
+    Path(sys.prefix) / 'share' / 'sfm_muscle' / 'config' / 'prototype.yaml',
+)
+
+
+def prototype_file() -> Path:
+    """The prototype's parameter file ``config/prototype.yaml``.
+
+    Raises
+    ------
+    ValueError
+        If it is neither in the source tree nor installed.
+    """
+    for candidate in PROTOTYPE_CANDIDATES:
+        if candidate.is_file():
+            return candidate
+    raise ValueError('prototype parameter file not found; looked in '
+                     + ', '.join(str(c) for c in PROTOTYPE_CANDIDATES))
+
+
+class ParameterSpec(NamedTuple):
+    """What one model parameter is, in which unit, and which values it may take."""
+
+    name: str
+    symbol: str
+    unit: str
+    description: str
+    minimum: float
+    maximum: float
+    integer: bool = False
+
+    @property
+    def range_text(self) -> str:
+        """The allowed range, as said in error messages and descriptors."""
+        kind = 'an integer' if self.integer else 'a finite number'
+        return f'{kind} in [{self.minimum:g}, {self.maximum:g}]'
+
+
+# Ranges are wide on purpose (a designer sizes muscles far from the prototype); they only
+# exclude values for which the model's equations have no meaning. Zero is excluded
+# everywhere because every parameter is a size, a stiffness or a count.
+PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('initial_length', 'l0', 'm',
+                  'length of the rubber chamber between the end caps, unloaded', 1e-4, 100.0),
+    ParameterSpec('chamber_radius', 'ri', 'm',
+                  'initial radius of the rubber chamber', 1e-5, 10.0),
+    ParameterSpec('end_cap_radius', 'r0', 'm',
+                  'radius of the end caps the chamber is clamped on (>= chamber_radius)',
+                  1e-5, 10.0),
+    ParameterSpec('wall_thickness', 's', 'm',
+                  'thickness of the rubber wall', 1e-7, 1.0),
+    ParameterSpec('rubber_youngs_modulus', 'E', 'Pa',
+                  "Young's modulus of the rubber", 1.0, 1e12),
+    ParameterSpec('fibre_count', 'N', '1',
+                  'number of longitudinal fibres', 2, 10000, integer=True),
+    ParameterSpec('fibre_youngs_modulus', 'Ef', 'Pa',
+                  "Young's modulus of one fibre", 1.0, 1e13),
+    ParameterSpec('fibre_area', 'Af', 'm^2',
+                  'cross-section area of one fibre', 1e-14, 1.0),
+    ParameterSpec('max_strain', 'eps_max', '1',
+                  'admissible hoop strain of the rubber, a ratio (4.5 means 450 %)',
+                  1e-6, 1000.0),
+)
+
+SPECS_BY_NAME: Mapping[str, ParameterSpec] = {spec.name: spec for spec in PARAMETER_SPECS}
+
+
+def _check(spec: ParameterSpec, value: Any) -> float | int:
+    """Return ``value`` as the spec's type, or raise ValueError saying what is wrong."""
+    def fail(why: str) -> ValueError:
+        return ValueError(f'{spec.name} ({spec.symbol}, {spec.unit}) = {value!r} {why}: '
+                          f'expected {spec.range_text}')
+
+    # numpy scalars are numbers.Real too; strings, None and bools are not numbers here
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise fail('is not a number')
+    number = float(value)
+    if not math.isfinite(number):
+        raise fail('is not finite')
+    if spec.integer:
+        if number != int(number):
+            raise fail('is not an integer')
+        number = int(number)
+    if not spec.minimum <= number <= spec.maximum:
+        raise fail('is out of range')
+    return number
+
+
+@dataclasses.dataclass(frozen=True)
+class MuscleParameters:
+    """The straight-fibres muscle, in SI units; validated on construction.
+
+    Parameters
+    ----------
+    initial_length : float [m]
+        l0, chamber length between the end caps, unloaded.
+    chamber_radius : float [m]
+        ri, initial radius of the rubber chamber.
+    end_cap_radius : float [m]
+        r0, radius of the end caps; at least ``chamber_radius``.
+    wall_thickness : float [m]
+        s, thickness of the rubber wall.
+    rubber_youngs_modulus : float [Pa]
+        E, Young's modulus of the rubber.
+    fibre_count : int [1]
+        N, number of fibres, at least 2.
+    fibre_youngs_modulus : float [Pa]
+        Ef, Young's modulus of one fibre.
+    fibre_area : float [m^2]
+        Af, cross-section area of one fibre.
+    max_strain : float [1]
+        Admissible hoop strain of the rubber as a ratio (4.5 means 450 %).
+
+    Raises
+    ------
+    ValueError
+        If a value is not a finite number in its range (the message names the field,
+        the value and the range), or if ``end_cap_radius < chamber_radius``.
+    """
+
+    initial_length: float
+    chamber_radius: float
+    end_cap_radius: float
+    wall_thickness: float
+    rubber_youngs_modulus: float
+    fibre_count: int
+    fibre_youngs_modulus: float
+    fibre_area: float
+    max_strain: float
+
+    def __post_init__(self) -> None:
+        for spec in PARAMETER_SPECS:
+            object.__setattr__(self, spec.name, _check(spec, getattr(self, spec.name)))
+        if self.end_cap_radius < self.chamber_radius:
+            raise ValueError(
+                f'end_cap_radius (r0, m) = {self.end_cap_radius!r} is smaller than '
+                f'chamber_radius (ri, m) = {self.chamber_radius!r}: expected r0 >= ri '
+                '(the chamber is stretched onto the end caps, never squeezed)')
+
+    # Derived constants of the equations, computed once per record. cached_property
+    # writes to the instance __dict__ directly, so it works on a frozen dataclass.
+
+    @functools.cached_property
+    def fibre_projection_sum(self) -> float:
+        """Sum of cos(2 pi n / N) for |n| <= N/4, the factor of T in equation (4) [1].
+
+        It projects the tensions of the fibres on one half of the circumference onto the
+        x axis; for N not a multiple of 4 the sum runs over the integers |n| <= N/4.
+        """
+        n_max = self.fibre_count // 4
+        return math.fsum(math.cos(2.0 * math.pi * n / self.fibre_count)
+                         for n in range(-n_max, n_max + 1))
+
+    @functools.cached_property
+    def fibre_stiffness(self) -> float:
+        """Ef * Af, the axial stiffness of one fibre [N]."""
+        return self.fibre_youngs_modulus * self.fibre_area
+
+    @functools.cached_property
+    def membrane_pressure(self) -> float:
+        """2 E s / ri, the rubber's membrane stiffness expressed as a pressure [Pa].
+
+        Above this gauge pressure the rubber alone cannot contain a fully developed
+        barrel; only the fibres then hold the muscle together.
+        """
+        return 2.0 * self.rubber_youngs_modulus * self.wall_thickness / self.chamber_radius
+
+    @functools.cached_property
+    def cap_stretch_stiffness(self) -> float:
+        """E s (r0 - ri) / ri, hoop force per unit length of the chamber on its caps [N/m]."""
+        return (self.rubber_youngs_modulus * self.wall_thickness
+                * (self.end_cap_radius - self.chamber_radius) / self.chamber_radius)
+
+    @functools.cached_property
+    def inflation_pressure(self) -> float:
+        """E s (r0 - ri) / (ri r0), the gauge pressure that holds the tube open on its caps [Pa].
+
+        Below it the hoop pre-stress of the chamber stretched from ri onto r0 exceeds the
+        pressure's push, no barrel forms and the fibres stay slack.
+        """
+        return self.cap_stretch_stiffness / self.end_cap_radius
+
+    def replace(self, **changes: Any) -> 'MuscleParameters':
+        """Return a validated copy with ``changes`` applied (names as in the schema)."""
+        unknown = set(changes) - set(SPECS_BY_NAME)
+        if unknown:
+            raise ValueError(f'unknown parameter(s) {sorted(unknown)}; '
+                             f'known: {", ".join(SPECS_BY_NAME)}')
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, float | int]:
+        """The parameters as a plain dict, keyed by the schema's names."""
+        return {spec.name: getattr(self, spec.name) for spec in PARAMETER_SPECS}
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> 'MuscleParameters':
+        """Build a record from a mapping holding exactly the schema's names.
+
+        Raises
+        ------
+        ValueError
+            For a missing or unknown name, or any invalid value.
+        """
+        missing = [name for name in SPECS_BY_NAME if name not in values]
+        unknown = sorted(set(values) - set(SPECS_BY_NAME))
+        if missing or unknown:
+            parts = []
+            if missing:
+                parts.append(f'missing {missing}')
+            if unknown:
+                parts.append(f'unknown {unknown}')
+            raise ValueError('muscle parameters: ' + ', '.join(parts))
+        return cls(**{name: values[name] for name in SPECS_BY_NAME})
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML loader that reads 1e-7 and 2e5 as floats, as ROS 2 parameter files do.
+
+    PyYAML follows YAML 1.1, where a float needs a dot ("1.0e-7"); ROS 2's parser
+    (YAML 1.2 rules) takes the short forms too, so the same file must mean the same here.
+    """
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$'
+               r'|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$'),
+    list('-+0123456789.'))
+
+
+def load_parameters(path: str | Path | None = None) -> MuscleParameters:
+    """Load parameters from a ROS 2 parameter file (``muscle_node: ros__parameters:``).
+
+    A plain mapping of the schema's names is accepted too. Keys that are not model
+    parameters (the node's own settings, such as ``pressure_reference``) are ignored.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The YAML file; the prototype's file when omitted.
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read or parsed, or holds invalid parameters.
+    """
+    path = Path(path) if path is not None else prototype_file()
+    try:
+        document = yaml.load(path.read_text(), Loader=_Loader)
+    except (OSError, yaml.YAMLError) as error:
+        raise ValueError(f'cannot read parameter file {path}: {error}') from None
+    values = _ros_parameters(document)
+    if values is None:
+        raise ValueError(f'{path}: expected a mapping "{NODE_NAME}: ros__parameters: ..." '
+                         'or a plain mapping of parameter names')
+    model_values = {key: value for key, value in values.items() if key in SPECS_BY_NAME}
+    try:
+        return MuscleParameters.from_mapping(model_values)
+    except ValueError as error:
+        raise ValueError(f'{path}: {error}') from None
+
+
+def _ros_parameters(document: Any) -> Mapping[str, Any] | None:
+    """The parameter mapping inside a ROS 2 parameter file, or a plain mapping."""
+    if not isinstance(document, Mapping):
+        return None
+    for key, section in document.items():
+        # A node name may carry a namespace or wildcard ('/**', '/muscle/muscle_node').
+        if str(key).rsplit('/', 1)[-1] in (NODE_NAME, '**') and isinstance(section, Mapping):
+            values = section.get('ros__parameters')
+            if isinstance(values, Mapping):
+                return values
+    return document if any(key in SPECS_BY_NAME for key in document) else None
+
+
+def dump_parameters(parameters: MuscleParameters, extra: Mapping[str, Any] | None = None,
+                    header: str = '') -> str:
+    """Render parameters as a ROS 2 parameter file the node loads as is."""
+    values: dict[str, Any] = dict(parameters.as_dict())
+    if extra:
+        values.update(extra)
+    comment = ''.join(f'# {line}\n' for line in header.splitlines())
+    return comment + yaml.safe_dump({NODE_NAME: {'ros__parameters': values}},
+                                    sort_keys=False)

@@ -1,0 +1,136 @@
+"""The result record of every solve and the one status vocabulary.
+
+The same :class:`Status` codes are used by the CLI, the ROS messages and the
+diagnostics; a solve over arrays returns an :class:`Equilibrium` whose fields are arrays
+and whose ``status`` is an integer array of these codes.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Any, NamedTuple
+
+
+class Status(enum.IntEnum):
+    """Outcome of a solve.
+
+    ``OK`` and ``STRAIN_LIMIT`` carry a valid equilibrium in which the muscle pulls;
+    ``NO_PULL`` a valid equilibrium in which it does not. The others carry NaN values.
+    """
+
+    #: A valid equilibrium, taut fibres, F > 0, strain within ``max_strain``.
+    OK = 0
+    #: Fibres slack: the pressure cannot open a barrel that tightens the fibres at this
+    #: length (at or below the inflation pressure, or the first root has T <= 0).
+    SLACK = 1
+    #: Fibres taut, but F <= 0: the pressure is below the threshold that gives any pull.
+    NO_PULL = 2
+    #: A valid pulling equilibrium whose hoop strain exceeds ``max_strain``: computed,
+    #: but the rubber would not survive it.
+    STRAIN_LIMIT = 3
+    #: No equilibrium exists: the fibres cannot contain the pressure at this length.
+    NO_EQUILIBRIUM = 4
+    #: Inverse solves: no pressure within the bound (or on the physical branch) gives
+    #: the target.
+    UNREACHABLE = 5
+    #: The iteration did not converge within its bound (a defect worth reporting).
+    NOT_CONVERGED = 6
+    #: An input is not finite or out of its range (length <= 0, force < 0, ...).
+    INVALID_INPUT = 7
+
+    @property
+    def label(self) -> str:
+        """The lower-case name used in JSON, CLI output and messages (``'ok'``)."""
+        return self.name.lower()
+
+    @property
+    def has_equilibrium(self) -> bool:
+        """True where the record's values satisfy the paper's equations."""
+        return self in (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT)
+
+    @property
+    def pulls(self) -> bool:
+        """True where the muscle exerts a pull (``OK`` or ``STRAIN_LIMIT``)."""
+        return self in (Status.OK, Status.STRAIN_LIMIT)
+
+    @property
+    def meaning(self) -> str:
+        """One sentence for users: what this status means."""
+        return _MEANINGS[self]
+
+
+_MEANINGS = {
+    Status.OK: 'valid equilibrium',
+    Status.SLACK: 'fibres slack: pressure too low to open the barrel at this length',
+    Status.NO_PULL: 'fibres taut but the muscle cannot pull at this pressure and length',
+    Status.STRAIN_LIMIT: 'valid equilibrium, but the rubber strain exceeds max_strain',
+    Status.NO_EQUILIBRIUM: 'no equilibrium: the fibres cannot contain this pressure '
+                           'at this length',
+    Status.UNREACHABLE: 'target not reachable within the pressure bound',
+    Status.NOT_CONVERGED: 'solver did not converge',
+    Status.INVALID_INPUT: 'invalid input',
+}
+
+
+class Equilibrium(NamedTuple):
+    """One equilibrium of equations (4)-(8), or arrays of them; SI units.
+
+    Attributes
+    ----------
+    force : numeric [N]
+        F, the pull the muscle exerts on its load (eq. 5).
+    pressure : numeric [Pa]
+        p, gauge supply pressure.
+    length : numeric [m]
+        l, imposed length between the end caps.
+    contraction : numeric [1]
+        (l0 - l) / l0, the contraction ratio (0.05 is the paper's 5 %).
+    phi : numeric [rad]
+        Half-angle of the arc the wall takes.
+    curvature_radius : numeric [m]
+        R, radius of that arc (eq. 8).
+    fibre_length : numeric [m]
+        lf, length of each fibre (eq. 7).
+    fibre_tension : numeric [N]
+        T, tension in each fibre (eq. 6).
+    max_radius : numeric [m]
+        r0 + R (1 - cos phi), radius of the barrel's widest section.
+    max_strain : numeric [1]
+        Hoop strain there, (max_radius - ri) / ri.
+    status : Status or ndarray of int
+        See :class:`Status`.
+    """
+
+    force: Any
+    pressure: Any
+    length: Any
+    contraction: Any
+    phi: Any
+    curvature_radius: Any
+    fibre_length: Any
+    fibre_tension: Any
+    max_radius: Any
+    max_strain: Any
+    status: Any
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict of a scalar record (status as its label)."""
+        values = {name: float(value) for name, value in self._asdict().items()
+                  if name != 'status'}
+        values['status'] = Status(int(self.status)).label
+        return values
+
+
+class Stiffness(NamedTuple):
+    """Partial derivatives of the force at an equilibrium (implicit function theorem).
+
+    Attributes
+    ----------
+    force_per_length : numeric [N/m]
+        dF/dl at constant pressure: the axial stiffness (positive: force rises with l).
+    force_per_pressure : numeric [N/Pa]
+        dF/dp at constant length (m^2, an effective area).
+    """
+
+    force_per_length: Any
+    force_per_pressure: Any

@@ -1,0 +1,771 @@
+"""Solves of the equilibrium: forward, inverse, threshold, equilibrium length, stiffness.
+
+Every entry point accepts floats or numpy arrays (broadcast together) and returns an
+:class:`~sfm_core.results.Equilibrium`. Floats take a pure-Python path, because numpy
+calls on one element cost about a microsecond each and a solve makes dozens; arrays take
+a vectorised path. Both evaluate the same equations from :mod:`sfm_core.equilibrium`,
+follow the same steps, and are held by the tests to agree.
+
+The physical equilibrium is the smallest root phi of the reduced equation G on (0, pi),
+the one reached continuously from the straight tube. With g0 = G(0+) = K_r - p r0:
+
+1. g0 >= 0 (p at or below the inflation pressure): G > 0 wherever the fibres are taut,
+   so no barrel with taut fibres exists: ``SLACK``.
+2. For l < l0 the fibres are slack up to phi0, where phi0 / sin phi0 = l0 / l (T = 0).
+   G(phi0) >= 0 puts the first root at or below phi0, with T <= 0: ``SLACK``.
+3. Otherwise the root lies above phi0 (above 0 for l >= l0), where G < 0. A Newton
+   iteration from there, kept inside a bracket it narrows as it goes, converges to it
+   from the left. Below p = 2 E s / ri, G(pi-) = +inf and pi closes the bracket. Above
+   it the rubber alone cannot contain the barrel and G falls to -inf near pi, which
+   makes a second, spurious root with fibres stretched many-fold; points where G is
+   negative and falling lie past the hump of G, so they cap the search instead of
+   raising its lower end. A hump that stays below zero means the fibres cannot hold the
+   pressure at this length: ``NO_EQUILIBRIUM``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .equilibrium import (coefficients, equilibrium_pressure, geometry, reduced_equation,
+                          small_angle_terms_array, small_angle_terms_scalar)
+from .params import MuscleParameters
+from .results import Equilibrium, Status, Stiffness
+
+#: Iterations allowed before a solve reports ``NOT_CONVERGED``.
+MAX_ITERATIONS = 100
+#: Convergence: the error left after a Newton step, relative to phi.
+_TOLERANCE = 4.0 * np.finfo(float).eps
+#: A hump of the inverse's pressure curve pinned to this relative width without
+#: reaching the target counts as unreachable: bisection gets there in ~30 steps.
+_HUMP_WIDTH = 1e-9
+#: ... or to this absolute width [rad].
+_HUMP_FLOOR = 1e-12
+#: Grid of the fallback scan for the first cell where G turns positive.
+_SCAN_POINTS = 128
+#: Bisections that locate the top of a hump of G narrower than the scan's grid.
+_HUMP_BISECTIONS = 48
+#: Stay this far inside (0, pi): sin(phi) must not round to 0.
+_PI_MARGIN = 1e-9
+_UPPER = math.pi - _PI_MARGIN
+#: Default bound of the inverse solve: 10 bar gauge [Pa].
+DEFAULT_MAX_PRESSURE = 1.0e6
+
+_NAN = math.nan
+
+
+# ====================================================================================
+# scalar path
+# ====================================================================================
+
+def _taut_angle_scalar(stretch: float) -> float:
+    """phi0 in (0, pi) with sin(phi0) / phi0 = stretch = l / l0 < 1: where T = 0."""
+    # h = stretch * phi - sin(phi) is convex on (0, pi), negative, then positive. The
+    # start inverts sin(phi)/phi = 1 - phi^2/6 + phi^4/120; Newton from it overshoots
+    # right once at most, then converges monotonically from the right.
+    contraction = 1.0 - stretch
+    phi = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+    for _ in range(MAX_ITERATIONS):
+        step = (stretch * phi - math.sin(phi)) / (stretch - math.cos(phi))
+        phi = min(phi - step, _UPPER)
+        if abs(step) <= 1e-7 * phi:    # quadratic convergence: error ~1e-14 phi now
+            break
+    return phi
+
+
+def _evaluate_scalar(phi, coeffs):
+    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+    return reduced_equation(phi, sin_phi, cos_phi,
+                            small_angle_terms_scalar(phi, sin_phi, cos_phi), coeffs)
+
+
+def _lower_end_scalar(coeffs):
+    """Steps 1 and 2 of the module doc: ``(status, lo, G(lo), G'(lo))``."""
+    g0 = coeffs.cap_stretch - coeffs.cap_push
+    if g0 >= 0.0:
+        return Status.SLACK, 0.0, g0, 0.0
+    if coeffs.stretch < 1.0:
+        lo = _taut_angle_scalar(coeffs.stretch)
+        g, slope = _evaluate_scalar(lo, coeffs)
+        if g >= 0.0:
+            return Status.SLACK, lo, g, slope
+        return Status.OK, lo, g, slope
+    # G(0+) and G'(0+) from the series a ~ phi/3, d ~ 2 phi/3, l phi/l0 - sin phi ~
+    # (l/l0 - 1) phi; at l = l0 the fibre term is cubic and this slope may be small.
+    slope = (coeffs.rubber - 2.0 * coeffs.push) / 3.0 + coeffs.fibre * coeffs.elongation
+    return Status.OK, 0.0, g0, slope
+
+
+def _scan_scalar(coeffs, lo):
+    """First grid cell of (lo, pi) where G turns positive: ``(a, b, g, slope)`` or None.
+
+    The fallback for a G that falls where the Newton iteration stands (a dip before
+    the hump, or the far side of a hump): a Newton step cannot tell these apart. Where
+    no grid point is positive, the top of the highest hump is located (bisection on
+    the sign of G') so that a hump narrower than the grid is not missed.
+    """
+    width = (_UPPER - lo) / _SCAN_POINTS
+    best_x, best_g = lo, -math.inf
+    for k in range(1, _SCAN_POINTS + 1):
+        x = lo + width * k
+        g, slope = _evaluate_scalar(x, coeffs)
+        if g > 0.0:
+            return x - width, x, g, slope
+        if g > best_g:
+            best_x, best_g = x, g
+    a, b = max(lo, best_x - width), min(_UPPER, best_x + width)
+    left, right = a, b
+    for _ in range(_HUMP_BISECTIONS):
+        middle = 0.5 * (left + right)
+        if _evaluate_scalar(middle, coeffs)[1] > 0.0:
+            left = middle
+        else:
+            right = middle
+    if left <= lo:         # G falls from lo on: no hump at all
+        return None
+    g, slope = _evaluate_scalar(left, coeffs)
+    return (a, left, g, slope) if g > 0.0 else None
+
+
+def _solve_phi_scalar(coeffs, below_membrane: bool):
+    """Step 3 of the module doc for one point: ``(phi, status)``."""
+    status, lo, g, slope = _lower_end_scalar(coeffs)
+    if status is not Status.OK:
+        return _NAN, status
+    # hi is a point where G > 0; below the membrane pressure pi is one (G(pi-) = +inf)
+    hi, bracketed, scanned = _UPPER, below_membrane, False
+    x = lo
+    curvature = math.inf   # |G''/G'|, estimated from the last two iterates
+    for _ in range(MAX_ITERATIONS):
+        if slope <= 0.0 and g < 0.0 and hi == _UPPER and not scanned:
+            # G < 0 and falling, no positive point yet: a dip before the hump or the far
+            # side of it, which a Newton step cannot tell apart. Scan instead.
+            scanned = True
+            cell = _scan_scalar(coeffs, lo)
+            if cell is None:
+                return _NAN, Status.NO_EQUILIBRIUM
+            lo, hi, g, slope = cell
+            x, bracketed, curvature = hi, True, math.inf
+            continue
+        newton = x - g / slope if slope > 0.0 else _NAN
+        if bracketed:
+            step = abs(newton - x)
+            # the error left after this step is about curvature/2 * step^2
+            if 0.5 * curvature * step * step <= _TOLERANCE * x or step <= _TOLERANCE * x:
+                return (newton if lo < newton < hi else x), Status.OK
+        if lo < newton < hi:
+            new = newton
+        elif x == 0.0:
+            # from the straight tube: where the cubic fibre term cancels g0
+            new = min(math.cbrt(-6.0 * g / coeffs.fibre), 0.5 * (lo + hi))
+        else:
+            new = 0.5 * (lo + hi)
+        new_g, new_slope = _evaluate_scalar(new, coeffs)
+        if x > 0.0:
+            curvature = abs((new_slope - slope) / ((new - x) * new_slope))
+        x, g, slope = new, new_g, new_slope
+        if g > 0.0:
+            hi = x
+            bracketed = True
+        elif g == 0.0:
+            return x, Status.OK
+        elif slope > 0.0 or hi < _UPPER:
+            lo = x
+        # else G < 0 and falling with no positive point yet: x may lie past the hump,
+        # so lo stays and the next pass scans from it
+        if bracketed and hi - lo <= _TOLERANCE * x:
+            return x, Status.OK
+    return _NAN, Status.NOT_CONVERGED
+
+
+def _record_scalar(params, pressure, length, phi, status) -> Equilibrium:
+    """The result record at an equilibrium angle, with the status it earns."""
+    contraction = (params.initial_length - length) / params.initial_length
+    if status is not Status.OK:
+        return Equilibrium(_NAN, pressure, length, contraction, _NAN, _NAN, _NAN, _NAN,
+                           _NAN, _NAN, status)
+    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+    radius, fibre_length, tension, force, max_radius, strain = geometry(
+        phi, sin_phi, small_angle_terms_scalar(phi, sin_phi, cos_phi), pressure, length,
+        params, math.tan(0.5 * phi))
+    if tension <= 0.0:
+        return _record_scalar(params, pressure, length, _NAN, Status.SLACK)
+    if force <= 0.0:
+        status = Status.NO_PULL
+    elif strain > params.max_strain:
+        status = Status.STRAIN_LIMIT
+    return Equilibrium(force, pressure, length, contraction, phi, radius, fibre_length,
+                       tension, max_radius, strain, status)
+
+
+def _forward_scalar(params: MuscleParameters, pressure: float, length: float):
+    if not (math.isfinite(pressure) and math.isfinite(length) and length > 0.0):
+        return _record_scalar(params, pressure, length, _NAN, Status.INVALID_INPUT)
+    coeffs = coefficients(params, pressure, length)
+    phi, status = _solve_phi_scalar(coeffs, pressure < params.membrane_pressure)
+    return _record_scalar(params, pressure, length, phi, status)
+
+
+def _branch_scalar(phi, length, params):
+    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+    return equilibrium_pressure(phi, sin_phi, cos_phi,
+                                small_angle_terms_scalar(phi, sin_phi, cos_phi),
+                                math.tan(0.5 * phi), length, params)
+
+
+def _inverse_scalar(params, target, length, max_pressure):
+    """Pressure for a target force: Newton along the equilibrium curve of this length."""
+    if not (math.isfinite(target) and target >= 0.0 and math.isfinite(length)
+            and length > 0.0 and max_pressure > 0.0):
+        return _record_scalar(params, _NAN, length, _NAN, Status.INVALID_INPUT)
+    stretch = length / params.initial_length
+    if stretch < 1.0:
+        lo = _taut_angle_scalar(stretch)
+        pressure, pressure_slope, force, force_slope = _branch_scalar(lo, length, params)
+    else:
+        # the curve's start at the straight tube: p = inflation pressure, T = Ef Af (l/l0-1)
+        lo = 0.0
+        pressure = params.inflation_pressure
+        force = (params.fibre_count * params.fibre_stiffness * (stretch - 1.0)
+                 - pressure * math.pi * params.end_cap_radius ** 2)
+        pressure_slope, force_slope = 0.0, 0.0
+    if force >= target:
+        # the target is met before the fibres tighten or a barrel opens
+        return _record_scalar(params, _NAN, length, _NAN, Status.UNREACHABLE)
+    x, hi, cap, bracketed = lo, _UPPER, _UPPER, False
+    h, slope = force - target, force_slope
+    for _ in range(MAX_ITERATIONS):
+        newton = x - h / slope if slope > 0.0 else _NAN
+        if bracketed and abs(newton - x) <= 1e-15 * x:
+            x = newton if lo < newton < hi else x
+            break
+        upper = hi if bracketed else cap
+        if lo < newton < upper and (bracketed or cap == _UPPER):
+            new = newton
+        elif x == 0.0:
+            new = min(1e-3, 0.5 * upper)
+        else:
+            new = 0.5 * (lo + upper)
+        x = new
+        pressure, pressure_slope, force, force_slope = _branch_scalar(x, length, params)
+        h, slope = force - target, force_slope
+        if pressure_slope <= 0.0:
+            cap = x            # past the peak pressure: off the physical branch
+        elif h > 0.0:
+            hi, bracketed = x, True
+        elif h == 0.0:
+            break
+        elif pressure > max_pressure:
+            return _record_scalar(params, _NAN, length, _NAN, Status.UNREACHABLE)
+        else:
+            lo = x
+        if bracketed and hi - lo <= _TOLERANCE * x:
+            break
+        if not bracketed and cap - lo <= _HUMP_WIDTH * cap + _HUMP_FLOOR:
+            return _record_scalar(params, _NAN, length, _NAN, Status.UNREACHABLE)
+    else:
+        return _record_scalar(params, _NAN, length, _NAN, Status.NOT_CONVERGED)
+    pressure = _branch_scalar(x, length, params)[0]
+    if pressure > max_pressure:
+        return _record_scalar(params, pressure, length, _NAN, Status.UNREACHABLE)
+    # The forward solve's own test that this root is the first one at that pressure.
+    status = _lower_end_scalar(coefficients(params, pressure, length))[0]
+    return _record_scalar(params, pressure, length, x, status)
+
+
+# ====================================================================================
+# array path: the same steps as above, over numpy arrays with masks
+# ====================================================================================
+
+def _taut_angle_array(stretch):
+    contraction = 1.0 - stretch
+    phi = np.minimum(np.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+    active = np.arange(phi.size)
+    for _ in range(MAX_ITERATIONS):
+        x, lam = phi[active], stretch[active]
+        step = (lam * x - np.sin(x)) / (lam - np.cos(x))
+        x = np.minimum(x - step, _UPPER)
+        phi[active] = x
+        active = active[np.abs(step) > 1e-7 * x]
+        if not active.size:
+            break
+    return phi
+
+
+def _evaluate_array(phi, coeffs):
+    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+    return reduced_equation(phi, sin_phi, cos_phi,
+                            small_angle_terms_array(phi, sin_phi, cos_phi), coeffs)
+
+
+def _take(record, index):
+    """The same named tuple with every array field indexed (constants kept as they are)."""
+    return type(record)(*(value[index] if np.ndim(value) else value for value in record))
+
+
+def _scan_array(coeffs, lo):
+    """:func:`_scan_scalar` over arrays: ``(found, a, b, g, slope)``."""
+    width = (_UPPER - lo) / _SCAN_POINTS
+    grid = lo[:, None] + width[:, None] * np.arange(1, _SCAN_POINTS + 1)[None, :]
+    wide = type(coeffs)(*(v[:, None] if np.ndim(v) else v for v in coeffs))
+    g, slope = _evaluate_array(grid, wide)
+    positive = g > 0.0
+    found = positive.any(axis=1)
+    rows = np.arange(lo.size)
+    first = np.argmax(positive, axis=1)
+    a, b = grid[rows, first] - width, grid[rows, first]
+    g_b, slope_b = g[rows, first], slope[rows, first]
+    missed = np.flatnonzero(~found)
+    if missed.size:
+        # the top of the highest hump, by bisection on the sign of G'
+        best = grid[missed, np.argmax(g[missed], axis=1)]
+        left = np.maximum(lo[missed], best - width[missed])
+        right = np.minimum(_UPPER, best + width[missed])
+        a[missed] = left
+        sub = _take(coeffs, missed)
+        for _ in range(_HUMP_BISECTIONS):
+            middle = 0.5 * (left + right)
+            rising = _evaluate_array(middle, sub)[1] > 0.0
+            left, right = np.where(rising, middle, left), np.where(rising, right, middle)
+        hump = left > lo[missed]       # else G falls from lo on: no hump at all
+        top = np.where(hump, left, right)
+        g_top, slope_top = _evaluate_array(top, sub)
+        b[missed], g_b[missed], slope_b[missed] = top, g_top, slope_top
+        found[missed] = hump & (g_top > 0.0)
+    return found, a, b, g_b, slope_b
+
+
+def _solve_phi_array(coeffs, below_membrane):
+    """:func:`_solve_phi_scalar` over 1-d arrays of coefficients."""
+    n = coeffs.stretch.size
+    phi = np.full(n, np.nan)
+    status = np.full(n, Status.NOT_CONVERGED, dtype=np.int8)
+    g0 = np.broadcast_to(coeffs.cap_stretch - coeffs.cap_push, (n,)).copy()
+    status[g0 >= 0.0] = Status.SLACK
+    # lower end: phi0 where the fibres tighten, or the straight tube
+    lo = np.zeros(n)
+    g = g0
+    slope = (coeffs.rubber - 2.0 * coeffs.push) / 3.0 + coeffs.fibre * coeffs.elongation
+    contracted = np.flatnonzero((coeffs.stretch < 1.0) & (g0 < 0.0))
+    if contracted.size:
+        lo[contracted] = _taut_angle_array(coeffs.stretch[contracted])
+        g[contracted], slope[contracted] = _evaluate_array(lo[contracted],
+                                                           _take(coeffs, contracted))
+        status[contracted[g[contracted] >= 0.0]] = Status.SLACK
+    active = np.flatnonzero(status == Status.NOT_CONVERGED)
+    c = _take(coeffs, active)
+    x, lo, g, slope = lo[active], lo[active], g[active], slope[active]
+    bracketed = below_membrane[active].copy()
+    hi = np.full(active.size, _UPPER)
+    scanned = np.zeros(active.size, dtype=bool)
+    curvature = np.full(active.size, np.inf)
+    for _ in range(MAX_ITERATIONS):
+        if not active.size:
+            break
+        scan = (slope <= 0.0) & (g < 0.0) & (hi == _UPPER) & ~scanned
+        if scan.any():
+            rows = np.flatnonzero(scan)
+            found, a, b, g_b, slope_b = _scan_array(_take(c, rows), lo[rows])
+            scanned[rows] = True
+            status[active[rows[~found]]] = Status.NO_EQUILIBRIUM
+            hit = rows[found]
+            lo[hit], hi[hit], x[hit], g[hit], slope[hit] = (a[found], b[found], b[found],
+                                                            g_b[found], slope_b[found])
+            bracketed[hit], curvature[hit] = True, np.inf
+            keep = np.ones(active.size, dtype=bool)
+            keep[rows[~found]] = False
+            active, c = active[keep], _take(c, keep)
+            x, lo, hi, g, slope, bracketed, curvature, scanned = (
+                v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned))
+            continue
+        with np.errstate(divide='ignore', invalid='ignore'):
+            newton = np.where(slope > 0.0, x - g / slope, np.nan)
+            step = np.abs(newton - x)
+            done = bracketed & ((step <= _TOLERANCE * x)
+                                | (0.5 * curvature * step * step <= _TOLERANCE * x))
+        inside = (lo < newton) & (newton < hi)
+        result = np.where(done & inside, newton, x)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            new = np.where(inside, newton,
+                           np.where(x == 0.0,
+                                    np.minimum(np.cbrt(-6.0 * g / c.fibre), 0.5 * (lo + hi)),
+                                    0.5 * (lo + hi)))
+        new_g, new_slope = _evaluate_array(new, c)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            curvature = np.where(x > 0.0,
+                                 np.abs((new_slope - slope) / ((new - x) * new_slope)),
+                                 curvature)
+        x, g, slope = new, new_g, new_slope
+        positive, zero = g > 0.0, g == 0.0
+        hi = np.where(positive, x, hi)
+        bracketed = bracketed | positive
+        # G < 0 and falling with no positive point yet: x may lie past the hump, so lo
+        # stays and the next pass scans from it
+        lo = np.where(~positive & ~zero & ((slope > 0.0) | (hi < _UPPER)), x, lo)
+        converged = zero | (bracketed & (hi - lo <= _TOLERANCE * x))
+        # points that were done before this step keep their earlier result
+        phi[active[done]] = result[done]
+        fresh = converged & ~done
+        phi[active[fresh]] = x[fresh]
+        status[active[done | fresh]] = Status.OK
+        keep = ~(done | converged)
+        active, c = active[keep], _take(c, keep)
+        x, lo, hi, g, slope, bracketed, curvature, scanned = (
+            v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned))
+    return phi, status
+
+
+def _record_array(params, pressure, length, phi, status) -> Equilibrium:
+    contraction = (params.initial_length - length) / params.initial_length
+    solved = status == Status.OK
+    values = [np.full(phi.shape, np.nan) for _ in range(6)]
+    if solved.any():
+        x, l_s, p_s = phi[solved], length[solved], pressure[solved]
+        sin_phi, cos_phi = np.sin(x), np.cos(x)
+        for out, value in zip(values, geometry(
+                x, sin_phi, small_angle_terms_array(x, sin_phi, cos_phi), p_s, l_s,
+                params, np.tan(0.5 * x))):
+            out[solved] = value
+    radius, fibre_length, tension, force, max_radius, strain = values
+    status = status.copy()
+    with np.errstate(invalid='ignore'):
+        status[solved & (strain > params.max_strain)] = Status.STRAIN_LIMIT
+        status[solved & (force <= 0.0)] = Status.NO_PULL
+        status[solved & (tension <= 0.0)] = Status.SLACK
+    for value in values:
+        value[status == Status.SLACK] = np.nan
+    phi = np.where(status == Status.SLACK, np.nan, phi)
+    return Equilibrium(force, pressure, length, contraction, phi, radius, fibre_length,
+                       tension, max_radius, strain, status)
+
+
+def _forward_array(params, pressure, length):
+    valid = np.isfinite(pressure) & np.isfinite(length) & (length > 0.0)
+    phi = np.full(pressure.shape, np.nan)
+    status = np.full(pressure.shape, Status.INVALID_INPUT, dtype=np.int8)
+    index = np.flatnonzero(valid)
+    if index.size:
+        p = pressure[index]
+        phi[index], status[index] = _solve_phi_array(
+            coefficients(params, p, length[index]), p < params.membrane_pressure)
+    return _record_array(params, pressure, length, phi, status)
+
+
+def _branch_array(phi, length, params):
+    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+    return equilibrium_pressure(phi, sin_phi, cos_phi,
+                                small_angle_terms_array(phi, sin_phi, cos_phi),
+                                np.tan(0.5 * phi), length, params)
+
+
+def _inverse_array(params, target, length, max_pressure):
+    """:func:`_inverse_scalar` over 1-d arrays."""
+    n = target.size
+    phi = np.full(n, np.nan)
+    status = np.full(n, Status.NOT_CONVERGED, dtype=np.int8)
+    valid = (np.isfinite(target) & (target >= 0.0) & np.isfinite(length) & (length > 0.0)
+             & (max_pressure > 0.0))
+    status[~valid] = Status.INVALID_INPUT
+    stretch = length / params.initial_length
+    lo = np.zeros(n)
+    force = (params.fibre_count * params.fibre_stiffness * (stretch - 1.0)
+             - params.inflation_pressure * math.pi * params.end_cap_radius ** 2)
+    force_slope = np.zeros(n)
+    contracted = np.flatnonzero(valid & (stretch < 1.0))
+    if contracted.size:
+        lo[contracted] = _taut_angle_array(stretch[contracted])
+        _, _, force[contracted], force_slope[contracted] = _branch_array(
+            lo[contracted], length[contracted], params)
+    with np.errstate(invalid='ignore'):
+        status[valid & (force >= target)] = Status.UNREACHABLE
+    active = np.flatnonzero(status == Status.NOT_CONVERGED)
+    tgt, l_a, p_max = target[active], length[active], max_pressure[active]
+    x, lo, h, slope = lo[active], lo[active], force[active] - tgt, force_slope[active]
+    hi = np.full(active.size, _UPPER)
+    cap = hi.copy()
+    bracketed = np.zeros(active.size, dtype=bool)
+    for _ in range(MAX_ITERATIONS):
+        if not active.size:
+            break
+        with np.errstate(divide='ignore', invalid='ignore'):
+            newton = np.where(slope > 0.0, x - h / slope, np.nan)
+        done = bracketed & (np.abs(newton - x) <= 1e-15 * x)
+        result = np.where(done & (lo < newton) & (newton < hi), newton, x)
+        upper = np.where(bracketed, hi, cap)
+        use_newton = (lo < newton) & (newton < upper) & (bracketed | (cap == _UPPER))
+        new = np.where(use_newton, newton,
+                       np.where(x == 0.0, np.minimum(1e-3, 0.5 * upper), 0.5 * (lo + upper)))
+        x = new
+        pressure, pressure_slope, force, slope = _branch_array(x, l_a, params)
+        h = force - tgt
+        past_peak = pressure_slope <= 0.0
+        positive = ~past_peak & (h > 0.0)
+        zero = ~past_peak & (h == 0.0)
+        too_high = ~past_peak & (h < 0.0) & (pressure > p_max)
+        cap = np.where(past_peak, x, cap)
+        hi = np.where(positive, x, hi)
+        bracketed = bracketed | positive
+        lo = np.where(~past_peak & (h < 0.0) & ~too_high, x, lo)
+        converged = zero | (bracketed & (hi - lo <= _TOLERANCE * x))
+        no_root = ~bracketed & (cap - lo <= _HUMP_WIDTH * cap + _HUMP_FLOOR)
+        phi[active[done]] = result[done]
+        status[active[done]] = Status.OK
+        fresh = converged & ~done
+        phi[active[fresh]] = x[fresh]
+        status[active[fresh]] = Status.OK
+        status[active[(too_high | no_root) & ~done & ~fresh]] = Status.UNREACHABLE
+        keep = ~(done | converged | too_high | no_root)
+        active = active[keep]
+        tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed = (
+            v[keep] for v in (tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed))
+    pressure = np.full(n, np.nan)
+    solved = np.flatnonzero(status == Status.OK)
+    if solved.size:
+        p = _branch_array(phi[solved], length[solved], params)[0]
+        pressure[solved] = p
+        lower_status = _lower_status_array(coefficients(params, p, length[solved]))
+        over = p > max_pressure[solved]
+        lower_status[over] = Status.UNREACHABLE
+        status[solved] = lower_status
+    phi[status != Status.OK] = np.nan
+    return _record_array(params, pressure, length, phi, status)
+
+
+def _lower_status_array(coeffs):
+    """Steps 1 and 2 of the module doc over arrays: ``OK`` where step 3 applies."""
+    n = coeffs.stretch.size
+    status = np.full(n, Status.OK, dtype=np.int8)
+    g0 = np.broadcast_to(coeffs.cap_stretch - coeffs.cap_push, (n,))
+    status[g0 >= 0.0] = Status.SLACK
+    contracted = np.flatnonzero((coeffs.stretch < 1.0) & (g0 < 0.0))
+    if contracted.size:
+        lo = _taut_angle_array(coeffs.stretch[contracted])
+        g, _ = _evaluate_array(lo, _take(coeffs, contracted))
+        status[contracted[g >= 0.0]] = Status.SLACK
+    return status
+
+
+# ====================================================================================
+# public entry points
+# ====================================================================================
+
+def _is_scalar(*values) -> bool:
+    # isinstance first: np.ndim costs about a microsecond a call
+    return all(isinstance(v, (float, int)) or np.ndim(v) == 0 for v in values)
+
+
+def _as_arrays(*values):
+    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
+    return arrays[0].shape, [a.ravel() for a in arrays]
+
+
+def _reshape(record: Equilibrium, shape) -> Equilibrium:
+    return Equilibrium(*(np.reshape(v, shape) for v in record))
+
+
+def solve_force(params: MuscleParameters, pressure, length) -> Equilibrium:
+    """Forward solve: the equilibrium at a gauge pressure and an imposed length.
+
+    Parameters
+    ----------
+    params : MuscleParameters
+    pressure : numeric [Pa]
+        Gauge supply pressure p.
+    length : numeric [m]
+        Imposed length l between the end caps, > 0.
+
+    Returns
+    -------
+    Equilibrium
+        ``force`` is the pull F [N]. Where ``status`` is not OK, NO_PULL or
+        STRAIN_LIMIT, the equilibrium values are NaN. Non-finite inputs and
+        ``length <= 0`` give INVALID_INPUT (no exception), so one bad point of an array
+        does not spoil the others.
+    """
+    if _is_scalar(pressure, length):
+        return _forward_scalar(params, float(pressure), float(length))
+    shape, (p, lengths) = _as_arrays(pressure, length)
+    return _reshape(_forward_array(params, p, lengths), shape)
+
+
+def solve_pressure(params: MuscleParameters, force, length,
+                   max_pressure=DEFAULT_MAX_PRESSURE) -> Equilibrium:
+    """Inverse solve: the gauge pressure that makes the muscle pull ``force`` at ``length``.
+
+    Parameters
+    ----------
+    params : MuscleParameters
+    force : numeric [N]
+        Target pull F, >= 0 (a muscle does not push).
+    length : numeric [m]
+        Length l, > 0.
+    max_pressure : numeric [Pa], default 1e6
+        The largest gauge pressure the supply can give.
+
+    Returns
+    -------
+    Equilibrium
+        The forward solution at the pressure found (``pressure`` [Pa]), so ``force``
+        equals the target to rounding. UNREACHABLE where no pressure up to
+        ``max_pressure`` on the physical branch gives the target; INVALID_INPUT for a
+        non-finite or negative target or a bad length.
+    """
+    if _is_scalar(force, length, max_pressure):
+        return _inverse_scalar(params, float(force), float(length), float(max_pressure))
+    shape, (f, lengths, p_max) = _as_arrays(force, length, max_pressure)
+    return _reshape(_inverse_array(params, f, lengths, p_max), shape)
+
+
+def threshold_pressure(params: MuscleParameters, length, max_pressure=DEFAULT_MAX_PRESSURE):
+    """The gauge pressure p_min(l) below which the muscle cannot pull at ``length`` [Pa].
+
+    It is the inverse solve for F = 0; the record it returns has status NO_PULL (F is 0
+    to rounding, not positive). NaN where no such pressure exists up to
+    ``max_pressure``.
+
+    Returns
+    -------
+    numeric [Pa]
+    """
+    record = solve_pressure(params, 0.0 * np.asarray(length) if not _is_scalar(length)
+                            else 0.0, length, max_pressure)
+    return record.pressure
+
+
+def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
+    """The equilibrium length at a gauge pressure under a load ``force``.
+
+    With ``force = 0`` this is the free contraction: ``contraction`` is the stroke.
+
+    Parameters
+    ----------
+    params : MuscleParameters
+    pressure : numeric [Pa]
+        Gauge pressure p.
+    force : numeric [N]
+        Load the muscle holds, >= 0.
+
+    Returns
+    -------
+    Equilibrium
+        The forward solution at the length found (``length`` [m]). UNREACHABLE where
+        no length in (0, 2 l0] carries the load at this pressure.
+    """
+    if _is_scalar(pressure, force):
+        record = _solve_length_array(params, np.array([float(pressure)]),
+                                     np.array([float(force)]))
+        return _first(record)
+    shape, (p, f) = _as_arrays(pressure, force)
+    return _reshape(_solve_length_array(params, p, f), shape)
+
+
+def _first(record: Equilibrium) -> Equilibrium:
+    values = [float(v[0]) for v in record[:-1]]
+    return Equilibrium(*values, Status(int(record.status[0])))
+
+
+def _solve_length_array(params, pressure, target):
+    """Safeguarded Newton in l over forward solves, F(l) rising with l (paper Fig. 4)."""
+    n = pressure.size
+    l0 = params.initial_length
+    length = np.full(n, np.nan)
+    status = np.full(n, Status.NOT_CONVERGED, dtype=np.int8)
+    valid = np.isfinite(pressure) & np.isfinite(target) & (target >= 0.0)
+    status[~valid] = Status.INVALID_INPUT
+    lo = np.zeros(n)                   # F(lo) < target (or no pull at lo)
+    hi = np.full(n, np.nan)            # F(hi) >= target
+    x = np.full(n, l0)
+    # upper end: l0, then beyond it only as far as the fibres must stretch
+    for extension in (0.0, 0.01, 0.1, 1.0):
+        probe = np.flatnonzero(valid & np.isnan(hi))
+        if not probe.size:
+            break
+        trial = l0 * (1.0 + extension)
+        record = _forward_array(params, pressure[probe], np.full(probe.size, trial))
+        meets = (np.isin(record.status, (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT))
+                 & (record.force >= target[probe]))
+        hi[probe[meets]] = trial
+        lo[probe[~meets]] = trial
+    missing = valid & np.isnan(hi)
+    status[missing] = Status.UNREACHABLE
+    active = np.flatnonzero(valid & ~missing)
+    lo, hi, p, f_t = lo[active], hi[active], pressure[active], target[active]
+    x = hi.copy()
+    # Newton from the upper end, with dF/dl from the implicit function theorem
+    for _ in range(MAX_ITERATIONS):
+        if not active.size:
+            break
+        record = _forward_array(params, p, x)
+        usable = np.isin(record.status, (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT))
+        above = usable & (record.force >= f_t)
+        hi = np.where(above, x, hi)
+        lo = np.where(above, lo, x)
+        slope = np.full(x.size, np.nan)
+        if usable.any():
+            slope[usable] = stiffness(params, _take(record, usable)).force_per_length
+        with np.errstate(invalid='ignore', divide='ignore'):
+            newton = np.where(usable & (slope > 0.0), x - (record.force - f_t) / slope,
+                              np.nan)
+        done = usable & (np.abs(newton - x) <= 1e-15 * x)
+        converged = done | (hi - lo <= _TOLERANCE * hi)
+        length[active[converged]] = np.where(done, x, hi)[converged]
+        status[active[converged]] = Status.OK
+        x = np.where((lo < newton) & (newton < hi), newton, 0.5 * (lo + hi))
+        keep = ~converged
+        active = active[keep]
+        x, lo, hi, p, f_t = (v[keep] for v in (x, lo, hi, p, f_t))
+    solved = status == Status.OK
+    # the answer is the forward solve at the length found, so it is checked like one
+    record = _forward_array(params, pressure, np.where(solved, length, np.nan))
+    final = np.where(solved, record.status, status).astype(np.int8)
+    return record._replace(status=final)
+
+
+def stiffness(params: MuscleParameters, equilibrium: Equilibrium) -> Stiffness:
+    """dF/dl and dF/dp at an equilibrium, by the implicit function theorem.
+
+    G(phi; p, length) = 0 fixes phi, so dphi/dx = -(dG/dx) / (dG/dphi) for x = p, length, and the
+    chain rule through F = N T(phi, length) - p pi r_max(phi, length)^2 gives the rest.
+
+    Parameters
+    ----------
+    params : MuscleParameters
+    equilibrium : Equilibrium
+        A solve's result (scalar or arrays); NaN where it holds no equilibrium.
+
+    Returns
+    -------
+    Stiffness
+        ``force_per_length`` [N/m] and ``force_per_pressure`` [N/Pa = m^2].
+    """
+    phi = np.asarray(equilibrium.phi, dtype=float)
+    p = np.asarray(equilibrium.pressure, dtype=float)
+    length = np.asarray(equilibrium.length, dtype=float)
+    sin_phi, cos_phi, tan_half = np.sin(phi), np.cos(phi), np.tan(0.5 * phi)
+    terms = small_angle_terms_array(phi, sin_phi, cos_phi)
+    _, dg_dphi = reduced_equation(phi, sin_phi, cos_phi, terms,
+                                  coefficients(params, p, length))
+    a = terms[0] / sin_phi ** 2
+    d = terms[1] / sin_phi ** 2
+    fibre_sum = params.fibre_projection_sum * params.fibre_stiffness
+    dg_dl = (0.25 * params.membrane_pressure * a - 0.25 * p * d
+             + fibre_sum * sin_phi / length ** 2)
+    dg_dp = -(0.25 * length * d + params.end_cap_radius)
+    dphi_dl = -dg_dl / dg_dphi
+    dphi_dp = -dg_dp / dg_dphi
+    l0, ef_af = params.initial_length, params.fibre_stiffness
+    dt_dphi = ef_af * length / l0 * a
+    dt_dl = ef_af * phi / (l0 * sin_phi)
+    r = params.end_cap_radius + 0.5 * length * tan_half
+    dr_dphi = 0.25 * length * (1.0 + tan_half ** 2)
+    dr_dl = 0.5 * tan_half
+    n = params.fibre_count
+    df_dl = (n * (dt_dl + dt_dphi * dphi_dl)
+             - 2.0 * np.pi * p * r * (dr_dl + dr_dphi * dphi_dl))
+    df_dp = (-np.pi * r ** 2 + n * dt_dphi * dphi_dp
+             - 2.0 * np.pi * p * r * dr_dphi * dphi_dp)
+    if np.ndim(df_dl) == 0:
+        return Stiffness(float(df_dl), float(df_dp))
+    return Stiffness(df_dl, df_dp)

@@ -1,0 +1,88 @@
+"""The parameter record: schema, validation messages, the prototype file."""
+
+import math
+
+import pytest
+
+from sfm_core import PARAMETER_SPECS, MuscleParameters, dump_parameters, load_parameters
+from sfm_core.params import SPECS_BY_NAME
+
+
+def test_prototype_file_holds_the_papers_geometry_and_the_issue_estimates(prototype):
+    assert prototype.initial_length == 0.100
+    assert prototype.chamber_radius == 0.006
+    assert prototype.end_cap_radius == 0.007
+    assert prototype.rubber_youngs_modulus == 1.2e6
+    assert prototype.wall_thickness == 0.33e-3
+    assert prototype.fibre_count == 12 and isinstance(prototype.fibre_count, int)
+    assert prototype.fibre_youngs_modulus == 70e9
+    assert prototype.fibre_area == 0.2e-6
+    assert prototype.max_strain == 4.5
+
+
+def test_fibre_projection_sum_counts_the_fibres_of_half_the_circumference(prototype):
+    # N = 12: n = -3..3, 1 + 2 cos 30deg + 2 cos 60deg + 2 cos 90deg
+    assert prototype.fibre_projection_sum == pytest.approx(1 + math.sqrt(3) + 1, rel=1e-15)
+    assert prototype.replace(fibre_count=2).fibre_projection_sum == 1.0
+    assert prototype.replace(fibre_count=6).fibre_projection_sum == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize('name, value, why', [
+    ('initial_length', 0.0, 'out of range'),
+    ('initial_length', -0.1, 'out of range'),
+    ('wall_thickness', math.nan, 'not finite'),
+    ('rubber_youngs_modulus', math.inf, 'not finite'),
+    ('fibre_count', 1, 'out of range'),
+    ('fibre_count', 12.5, 'not an integer'),
+    ('fibre_area', 'big', 'not a number'),
+    ('max_strain', True, 'not a number'),
+])
+def test_invalid_values_name_the_field_the_value_and_the_range(prototype, name, value, why):
+    with pytest.raises(ValueError) as error:
+        prototype.replace(**{name: value})
+    message = str(error.value)
+    assert name in message and why in message and repr(value) in message
+    assert SPECS_BY_NAME[name].range_text in message
+
+
+def test_end_caps_narrower_than_the_chamber_are_refused(prototype):
+    with pytest.raises(ValueError, match='end_cap_radius.*smaller than.*chamber_radius'):
+        prototype.replace(end_cap_radius=0.005)
+
+
+def test_unknown_and_missing_names_are_refused(prototype):
+    with pytest.raises(ValueError, match='unknown parameter'):
+        prototype.replace(colour=1.0)
+    values = prototype.as_dict()
+    del values['fibre_area']
+    with pytest.raises(ValueError, match="missing \\['fibre_area'\\]"):
+        MuscleParameters.from_mapping(values)
+
+
+def test_record_is_immutable(prototype):
+    with pytest.raises(AttributeError):
+        prototype.initial_length = 0.2
+
+
+def test_yaml_round_trip_and_node_settings_ignored(prototype, tmp_path):
+    path = tmp_path / 'muscle.yaml'
+    path.write_text(dump_parameters(prototype, extra={'pressure_reference': 'gauge'}))
+    assert load_parameters(path) == prototype
+
+
+def test_bad_files_are_refused_with_the_path(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('muscle_node:\n  ros__parameters:\n    initial_length: -1\n')
+    with pytest.raises(ValueError, match=f'{path}.*missing'):
+        load_parameters(path)
+    path.write_text(': : :')
+    with pytest.raises(ValueError, match='cannot read'):
+        load_parameters(path)
+    with pytest.raises(ValueError, match='cannot read'):
+        load_parameters(tmp_path / 'absent.yaml')
+
+
+def test_every_spec_has_unit_symbol_and_a_nonempty_range():
+    for spec in PARAMETER_SPECS:
+        assert spec.unit and spec.symbol and spec.description
+        assert 0 < spec.minimum < spec.maximum

@@ -1,0 +1,317 @@
+"""The solves against the paper's equations, an independent solver, and each other."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sfm_core import (Status, solve_force, solve_length, solve_pressure, stiffness,
+                      threshold_pressure)
+from sfm_core.equilibrium import residuals
+
+BAR = 1e5
+FIELDS = ('force', 'fibre_tension', 'fibre_length', 'curvature_radius', 'phi')
+
+
+def residual_of(params, record):
+    return residuals(params, record.pressure, record.length, record.force,
+                     record.fibre_tension, record.fibre_length, record.curvature_radius,
+                     record.phi)
+
+
+# -- forward ------------------------------------------------------------------------
+
+@pytest.mark.parametrize('pressure', [0.2 * BAR, 1 * BAR, 2 * BAR, 4 * BAR, 8 * BAR])
+@pytest.mark.parametrize('contraction', [-0.01, 0.0, 0.025, 0.05, 0.1, 0.3])
+def test_forward_matches_a_40_digit_solve_of_the_five_equations(prototype, reference,
+                                                                pressure, contraction):
+    length = prototype.initial_length * (1 - contraction)
+    record = solve_force(prototype, pressure, length)
+    if not record.status.has_equilibrium:
+        pytest.skip(f'no equilibrium here ({record.status.label})')
+    exact = reference(prototype, pressure, length, record.phi)
+    for name in FIELDS:
+        assert getattr(record, name) == pytest.approx(exact[name], rel=1e-11, abs=1e-9), name
+    assert residual_of(prototype, record).max() <= 1e-12
+
+
+def test_stored_reference_values(prototype):
+    # Regression values of the prototype (computed with the 40-digit reference solver).
+    record = solve_force(prototype, 3 * BAR, 0.095)
+    assert record.status is Status.OK
+    assert record.force == pytest.approx(1859.5748548907684, rel=1e-12)
+    assert record.phi == pytest.approx(0.6206209980708712, rel=1e-12)
+    assert record.max_strain == pytest.approx(2.705303362, rel=1e-9)
+    assert record.contraction == pytest.approx(0.05, rel=1e-12)
+
+
+def test_force_rises_with_pressure_at_fixed_length(prototype):
+    # paper Fig. 7
+    pressures = np.linspace(0.5, 6, 56) * BAR
+    for contraction in (0.0, 0.025, 0.05, 0.075, 0.1):
+        record = solve_force(prototype, pressures, 0.1 * (1 - contraction))
+        pulls = np.isin(record.status, (Status.OK, Status.STRAIN_LIMIT))
+        assert pulls.sum() > 40
+        assert np.all(np.diff(record.force[pulls]) > 0)
+
+
+def test_force_falls_with_contraction_at_fixed_pressure(prototype):
+    # paper Fig. 4
+    lengths = 0.1 * (1 - np.linspace(0, 0.2, 81))
+    for pressure in (1 * BAR, 2 * BAR, 3 * BAR, 4 * BAR):
+        record = solve_force(prototype, pressure, lengths)
+        pulls = np.isin(record.status, (Status.OK, Status.STRAIN_LIMIT))
+        assert pulls[:40].all()
+        assert np.all(np.diff(record.force[pulls]) < 0)
+
+
+def test_low_pressure_force_peaks_near_012_m_of_initial_length(prototype):
+    # paper Fig. 8: ri = r0 = 7 mm, 0 % contraction, 0.2 bar: maximum near l0 = 0.12 m
+    lengths = np.linspace(0.05, 0.25, 201)
+    forces = []
+    for l0 in lengths:
+        muscle = prototype.replace(initial_length=l0, chamber_radius=0.007,
+                                   end_cap_radius=0.007)
+        record = solve_force(muscle, 0.2 * BAR, l0)
+        assert record.status.pulls
+        forces.append(record.force)
+    best = lengths[int(np.argmax(forces))]
+    assert 0.11 <= best <= 0.12
+    # and at higher pressures the force keeps rising with l0 over this range
+    high = [solve_force(prototype.replace(initial_length=l0, chamber_radius=0.007,
+                                          end_cap_radius=0.007), 2 * BAR, l0).force
+            for l0 in (0.08, 0.12, 0.16)]
+    assert high[0] < high[1] < high[2]
+
+
+# -- statuses -----------------------------------------------------------------------
+
+def test_below_the_inflation_pressure_the_fibres_stay_slack(prototype):
+    record = solve_force(prototype, 0.9 * prototype.inflation_pressure, 0.1)
+    assert record.status is Status.SLACK and math.isnan(record.force)
+
+
+def test_contracted_beyond_what_the_pressure_can_tighten_is_slack(prototype):
+    record = solve_force(prototype, 0.1 * BAR, 0.095)
+    assert record.status is Status.SLACK
+
+
+def test_taut_but_pushing_is_no_pull_and_still_an_exact_equilibrium(prototype, reference):
+    record = solve_force(prototype, 1 * BAR, 0.07)
+    assert record.status is Status.NO_PULL
+    assert record.force < 0 and record.fibre_tension > 0
+    exact = reference(prototype, record.pressure, record.length, record.phi)
+    assert record.force == pytest.approx(exact['force'], rel=1e-11)
+
+
+def test_strain_above_the_limit_is_computed_but_flagged(prototype):
+    record = solve_force(prototype, 2 * BAR, 0.07)
+    assert record.status is Status.STRAIN_LIMIT
+    assert record.max_strain > prototype.max_strain and record.force > 0
+    assert residual_of(prototype, record).max() < 1e-12
+
+
+def test_weak_fibres_cannot_contain_high_pressure(prototype):
+    weak = prototype.replace(fibre_area=1e-12)
+    record = solve_force(weak, 5 * BAR, 0.1)
+    assert record.status is Status.NO_EQUILIBRIUM and math.isnan(record.force)
+
+
+@pytest.mark.parametrize('pressure, length', [
+    (math.nan, 0.1), (math.inf, 0.1), (2 * BAR, math.nan), (2 * BAR, 0.0), (2 * BAR, -0.1)])
+def test_invalid_inputs_give_invalid_input_not_exceptions(prototype, pressure, length):
+    assert solve_force(prototype, pressure, length).status is Status.INVALID_INPUT
+    batch = solve_force(prototype, [pressure, 2 * BAR], [length, 0.095])
+    assert list(batch.status) == [Status.INVALID_INPUT, Status.OK]
+
+
+# -- inverse, threshold, length -----------------------------------------------------
+
+@pytest.mark.parametrize('pressure', [0.3 * BAR, 1 * BAR, 2.5 * BAR, 4 * BAR])
+@pytest.mark.parametrize('contraction', [0.0, 0.05, 0.1, 0.2])
+def test_inverse_after_forward_returns_the_pressure(prototype, pressure, contraction):
+    length = 0.1 * (1 - contraction)
+    forward = solve_force(prototype, pressure, length)
+    if not forward.status.pulls:
+        pytest.skip(forward.status.label)
+    inverse = solve_pressure(prototype, forward.force, length)
+    assert inverse.status == forward.status
+    assert inverse.pressure == pytest.approx(pressure, rel=1e-12)
+    assert inverse.phi == pytest.approx(forward.phi, rel=1e-12)
+
+
+@pytest.mark.parametrize('target', [1.0, 50.0, 150.0, 1000.0, 3000.0])
+def test_forward_after_inverse_returns_the_force(prototype, target):
+    inverse = solve_pressure(prototype, target, 0.095)
+    assert inverse.status.pulls
+    assert inverse.force == pytest.approx(target, rel=1e-12, abs=1e-9)
+    forward = solve_force(prototype, inverse.pressure, 0.095)
+    assert forward.force == pytest.approx(target, rel=1e-12, abs=1e-9)
+    assert residual_of(prototype, inverse).max() < 1e-12
+
+
+def test_unreachable_targets_are_reported(prototype):
+    record = solve_pressure(prototype, 5000.0, 0.09, max_pressure=4 * BAR)
+    assert record.status is Status.UNREACHABLE and math.isnan(record.force)
+    assert solve_pressure(prototype, -1.0, 0.09).status is Status.INVALID_INPUT
+    assert solve_pressure(prototype, math.nan, 0.09).status is Status.INVALID_INPUT
+
+
+def test_threshold_pressure_is_where_the_pull_starts(prototype):
+    for length in (0.1, 0.095, 0.09):
+        p_min = threshold_pressure(prototype, length)
+        assert solve_force(prototype, p_min, length).force == pytest.approx(0, abs=1e-8)
+        assert solve_force(prototype, p_min * 0.99, length).status.pulls is False
+        assert solve_force(prototype, p_min * 1.01, length).status.pulls
+    # more contraction needs more pressure before the muscle pulls
+    p = threshold_pressure(prototype, np.array([0.1, 0.095, 0.09, 0.08]))
+    assert np.all(np.diff(p) > 0)
+
+
+@pytest.mark.parametrize('pressure', [1 * BAR, 3 * BAR])
+@pytest.mark.parametrize('load', [0.0, 100.0, 500.0])
+def test_length_after_forward_returns_the_length(prototype, pressure, load):
+    record = solve_length(prototype, pressure, load)
+    assert record.status.has_equilibrium
+    assert record.force == pytest.approx(load, abs=1e-7)
+    forward = solve_force(prototype, pressure, record.length)
+    assert forward.force == pytest.approx(load, abs=1e-7)
+
+
+def test_free_contraction_grows_with_pressure(prototype):
+    stroke = solve_length(prototype, np.array([1, 2, 3, 4]) * BAR, 0.0).contraction
+    assert np.all(np.diff(stroke) > 0) and 0 < stroke[0] < stroke[-1] < 1
+
+
+# -- stiffness ----------------------------------------------------------------------
+
+@pytest.mark.parametrize('pressure, length', [(1 * BAR, 0.1), (3 * BAR, 0.095),
+                                              (4 * BAR, 0.08), (0.5 * BAR, 0.098)])
+def test_stiffness_matches_finite_differences(prototype, pressure, length):
+    record = solve_force(prototype, pressure, length)
+    k = stiffness(prototype, record)
+    dl, dp = length * 1e-6, pressure * 1e-6
+    fd_length = (solve_force(prototype, pressure, length + dl).force
+                 - solve_force(prototype, pressure, length - dl).force) / (2 * dl)
+    fd_pressure = (solve_force(prototype, pressure + dp, length).force
+                   - solve_force(prototype, pressure - dp, length).force) / (2 * dp)
+    assert k.force_per_length == pytest.approx(fd_length, rel=1e-6)
+    assert k.force_per_pressure == pytest.approx(fd_pressure, rel=1e-6)
+    assert k.force_per_length > 0 and k.force_per_pressure > 0
+
+
+# -- arrays -------------------------------------------------------------------------
+
+def test_array_and_scalar_calls_agree(prototype):
+    rng = np.random.default_rng(7)
+    pressures = rng.uniform(-0.2, 8, 400) * BAR
+    lengths = rng.uniform(0.02, 0.105, 400)
+    batch = solve_force(prototype, pressures, lengths)
+    inverse = solve_pressure(prototype, np.abs(np.nan_to_num(batch.force)), lengths)
+    for i in range(pressures.size):
+        one = solve_force(prototype, pressures[i], lengths[i])
+        assert one.status == batch.status[i]
+        for name in ('force', 'phi', 'max_strain'):
+            np.testing.assert_allclose(getattr(one, name), getattr(batch, name)[i],
+                                       rtol=1e-13, atol=0)
+        back = solve_pressure(prototype, abs(np.nan_to_num(batch.force[i])), lengths[i])
+        assert back.status == inverse.status[i]
+        np.testing.assert_allclose(back.pressure, inverse.pressure[i], rtol=1e-13)
+
+
+def test_arrays_broadcast(prototype):
+    record = solve_force(prototype, np.array([1, 2, 3])[:, None] * BAR,
+                         np.array([0.1, 0.095])[None, :])
+    assert record.force.shape == (3, 2) and record.status.shape == (3, 2)
+    assert record.force[1, 1] == solve_force(prototype, 2 * BAR, 0.095).force
+
+
+# -- the physical branch over a wide box of muscles -----------------------------------
+
+def first_root_by_scan(params, pressure, length):
+    """The smallest root of the paper's eq. (4) on (0, pi), by a dense scan (or None)."""
+    phi = np.concatenate([np.geomspace(1e-7, 1e-2, 3000, endpoint=False),
+                          np.linspace(1e-2, math.pi - 1e-6, 30000)])
+    sin, cos = np.sin(phi), np.cos(phi)
+    R = length / (2 * sin)
+    lf = 2 * R * phi
+    T = params.fibre_stiffness * (lf / params.initial_length - 1)
+    E, s, ri, r0 = (params.rubber_youngs_modulus, params.wall_thickness,
+                    params.chamber_radius, params.end_cap_radius)
+    g = (2 * E * R**2 * s / ri * (sin - phi * cos) + E * lf * s * (r0 - ri) / ri
+         + T * sin * params.fibre_projection_sum
+         - pressure * (phi * R**2 + 2 * R * r0 * sin - R**2 / 2 * np.sin(2 * phi)))
+    change = np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))
+    return (phi[change[0]], phi[change[0] + 1]) if change.size else None
+
+
+muscles = st.fixed_dictionaries({
+    'initial_length': st.floats(0.02, 0.5),
+    'chamber_radius': st.floats(0.002, 0.03),
+    'cap_ratio': st.floats(1.0, 1.5),
+    'wall_thickness': st.floats(1e-4, 3e-3),
+    'rubber_youngs_modulus': st.floats(2e5, 2e7),
+    'fibre_count': st.integers(2, 40),
+    'fibre_youngs_modulus': st.floats(1e8, 3e11),
+    'fibre_area': st.floats(1e-9, 2e-6),
+})
+
+
+def build(prototype, m):
+    values = dict(m)
+    values['end_cap_radius'] = values['chamber_radius'] * values.pop('cap_ratio')
+    return prototype.replace(**values)
+
+
+@settings(max_examples=int(os.environ.get('SFM_HYPOTHESIS_EXAMPLES', 300)), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+# Gauge pressures below 100 Pa give phi ~ 1e-16 and R ~ 1e15 m, where the equations'
+# own rounding exceeds 1e-9; they are covered (as non-pulling) by the tests above.
+# Contractions up to 40 %: beyond it the barrel passes a half sphere (phi ~ 2.6) and
+# the reduced equation loses digits to cancellation (a known limit, see the README).
+@given(m=muscles, pressure=st.one_of(st.floats(-1e5, 0), st.floats(100, 2e6)),
+       contraction=st.floats(-0.05, 0.4))
+def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual, m,
+                                                       pressure, contraction):
+    params = build(prototype, m)
+    length = params.initial_length * (1 - contraction)
+    record = solve_force(params, pressure, length)
+    assert isinstance(record.status, Status)
+    assert record.status is not Status.NOT_CONVERGED
+    batch = solve_force(params, np.array([pressure]), np.array([length]))
+    assert batch.status[0] == record.status
+    np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-13)
+    scan = first_root_by_scan(params, pressure, length)
+    if record.status.has_equilibrium:
+        assert max(exact_residual(params, record)) <= 1e-9
+        if scan is not None:
+            # no root of eq. (4) lies before the one returned
+            assert record.phi >= scan[0] * (1 - 1e-9)
+            assert record.phi <= scan[1] * (1 + 1e-9) or record.phi < 1e-2
+        assert record.fibre_tension > 0
+    else:
+        assert math.isnan(record.force)
+        if record.status is Status.NO_EQUILIBRIUM and scan is not None:
+            # a root the scan finds must be the spurious one near pi, beyond the hump
+            # of G, with the fibres stretched to several times their length
+            phi = scan[0]
+            fibre_strain = length * phi / math.sin(phi) / params.initial_length - 1
+            assert fibre_strain > 1.0, f'solver missed a root near phi = {phi}'
+
+
+@settings(max_examples=200, deadline=None)
+@given(m=muscles, target=st.floats(0, 5e3), contraction=st.floats(0, 0.3))
+def test_inverse_terminates_and_round_trips(prototype, m, target, contraction):
+    params = build(prototype, m)
+    length = params.initial_length * (1 - contraction)
+    record = solve_pressure(params, target, length, max_pressure=2e6)
+    assert record.status is not Status.NOT_CONVERGED
+    if record.status.has_equilibrium:
+        assert record.force == pytest.approx(target, rel=1e-9, abs=1e-6)
+        forward = solve_force(params, record.pressure, length)
+        if target > 1e-6:      # at F = 0 the sign of rounding decides OK vs NO_PULL
+            assert forward.status == record.status
+        assert forward.force == pytest.approx(target, rel=1e-9, abs=1e-6)
