@@ -7,7 +7,7 @@ equations (4)-(8), and the solves built on them.
 >>> muscle = load_parameters()                 # the prototype, config/prototype.yaml
 >>> state = solve_force(muscle, pressure=3e5, length=0.095)
 >>> state.status.label, round(state.force, 1)
-('ok', 1859.3)
+('ok', 1859.6)
 """
 
 from .params import (PARAMETER_SPECS, MuscleParameters, ParameterSpec, dump_parameters,

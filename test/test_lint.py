@@ -9,6 +9,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_flake8_and_pep257():
     result = subprocess.run(
-        [sys.executable, '-m', 'flake8', 'sfm_core', 'sfm_ros', 'test', 'setup.py'],
+        [sys.executable, '-m', 'flake8', 'sfm_core', 'sfm_ros', 'test', 'bench', 'setup.py'],
         cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr

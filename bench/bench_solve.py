@@ -1,0 +1,84 @@
+"""Benchmark of the core solves, with a naive fsolve baseline measured in the same run.
+
+    .venv/bin/python bench/bench_solve.py
+
+Prints the median time of one scalar forward solve and one scalar inverse solve, the
+per-point time of a forward solve over 10^6 points, and the same scalar forward solve
+by scipy.optimize.fsolve over the five equations written straight from the paper.
+"""
+
+import math
+import statistics
+import time
+
+import numpy as np
+from scipy.optimize import fsolve
+
+from sfm_core import load_parameters, solve_force, solve_pressure
+
+
+def median_time(call, repeat=2000, rounds=7):
+    """Median over ``rounds`` of the mean time of ``repeat`` calls [s]."""
+    samples = []
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for _ in range(repeat):
+            call()
+        samples.append((time.perf_counter() - start) / repeat)
+    return statistics.median(samples)
+
+
+def naive_fsolve(params, pressure, length):
+    """Equations (4)-(8) as written in the paper, solved together by fsolve."""
+    E, s, ri, r0 = (params.rubber_youngs_modulus, params.wall_thickness,
+                    params.chamber_radius, params.end_cap_radius)
+    N, l0, ef_af = params.fibre_count, params.initial_length, params.fibre_stiffness
+    S = sum(math.cos(2 * math.pi * n / N) for n in range(-(N // 4), N // 4 + 1))
+    p = pressure
+
+    def equations(x):
+        F, T, lf, R, phi = x
+        return [2 * E * R**2 * s / ri * (math.sin(phi) - phi * math.cos(phi))
+                + E * lf * s * (r0 - ri) / ri + T * math.sin(phi) * S
+                - p * (phi * R**2 + 2 * R * r0 * math.sin(phi)
+                       - R**2 / 2 * math.sin(2 * phi)),
+                F + p * math.pi * (r0 + R * (1 - math.cos(phi)))**2 - N * T,
+                l0 * (1 + T / ef_af) - lf,
+                R * phi - lf / 2,
+                R * math.sin(phi) - length / 2]
+
+    phi = 0.6
+    R = length / (2 * math.sin(phi))
+    return fsolve(equations, [1000.0, 100.0, l0, R, phi], xtol=1e-12)
+
+
+def main():
+    """Run the benchmark and print its figures."""
+    params = load_parameters()
+    p, length = 3e5, 0.095
+    forward = median_time(lambda: solve_force(params, p, length))
+    target = solve_force(params, p, length).force
+    inverse = median_time(lambda: solve_pressure(params, target, length))
+    baseline = median_time(lambda: naive_fsolve(params, p, length), repeat=200)
+    check = naive_fsolve(params, p, length)[0]
+
+    rng = np.random.default_rng(0)
+    n = 10**6
+    pressures = rng.uniform(1e5, 4e5, n)
+    lengths = params.initial_length * (1 - rng.uniform(0.0, 0.1, n))
+    solve_force(params, pressures[:1000], lengths[:1000])      # warm-up
+    start = time.perf_counter()
+    batch = solve_force(params, pressures, lengths)
+    batch_time = (time.perf_counter() - start) / n
+
+    print(f'scalar forward solve        {forward * 1e6:8.2f} us   (target <= 10 us)')
+    print(f'scalar inverse solve        {inverse * 1e6:8.2f} us   (target <= 20 us)')
+    print(f'batch forward, 10^6 points  {batch_time * 1e6:8.3f} us/point (target <= 1 us)'
+          f'   statuses {np.bincount(batch.status).tolist()}')
+    print(f'baseline: naive fsolve      {baseline * 1e6:8.2f} us   '
+          f'-> forward is {baseline / forward:.1f}x faster (target >= 25x)')
+    print(f'agreement with the baseline: |dF| = {abs(check - target):.3e} N')
+
+
+if __name__ == '__main__':
+    main()
