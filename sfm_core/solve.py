@@ -163,7 +163,7 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
         else:
             new = 0.5 * (lo + hi)
         new_g, new_slope = _evaluate_scalar(new, coeffs)
-        if x > 0.0:
+        if x > 0.0 and new != x and new_slope != 0.0:
             curvature = abs((new_slope - slope) / ((new - x) * new_slope))
         x, g, slope = new, new_g, new_slope
         if g > 0.0:
