@@ -121,14 +121,13 @@ def reduced_equation(phi, sin_phi, cos_phi, terms, coeffs: Coefficients):
     sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = terms
     inv_sin = 1.0 / sin_phi
     a = sin_minus_phi_cos * inv_sin * inv_sin
-    d = phi_minus_sin_cos * inv_sin * inv_sin
+    # the rubber's and the pressure's barrel terms, (l k / 4) a - (l p / 4) d
+    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin * inv_sin
     # l phi / l0 - sin phi, split so that l ~ l0 and small phi lose no digits
     fibre_stretch = elongation * phi + phi_minus_sin
-    value = (rubber * a - push * d + cap_stretch * phi * inv_sin - cap_push
-             + fibre * fibre_stretch)
-    # a' = (phi - 2 cos a) / sin, d' = 2 - 2 cos d / sin, b' = a
-    slope = (rubber * (phi - 2.0 * cos_phi * a) * inv_sin
-             - push * (2.0 - 2.0 * cos_phi * d * inv_sin)
+    value = barrel + cap_stretch * phi * inv_sin - cap_push + fibre * fibre_stretch
+    # with a' = (phi - 2 cos a) / sin, d' = 2 - 2 cos d / sin and b' = a
+    slope = (inv_sin * (rubber * phi - 2.0 * cos_phi * barrel) - 2.0 * push
              + cap_stretch * a + fibre * (stretch - cos_phi))
     return value, slope
 

@@ -43,6 +43,8 @@ _TOLERANCE = 4.0 * np.finfo(float).eps
 _HUMP_WIDTH = 1e-9
 #: ... or to this absolute width [rad].
 _HUMP_FLOOR = 1e-12
+#: The fibre-model step (below) needs only this relative accuracy: it is a start.
+_MODEL_STEP = 1e-4
 #: Grid of the fallback scan for the first cell where G turns positive.
 _SCAN_POINTS = 128
 #: Bisections that locate the top of a hump of G narrower than the scan's grid.
@@ -54,19 +56,31 @@ _UPPER = math.pi - _PI_MARGIN
 DEFAULT_MAX_PRESSURE = 1.0e6
 
 _NAN = math.nan
+_TOLERANCE2 = 2.0 * _TOLERANCE
+# Enum members as module constants: the scalar path compares statuses in its loop.
+_OK, _SLACK = Status.OK, Status.SLACK
 
 
 # ====================================================================================
 # scalar path
 # ====================================================================================
 
+def _taut_angle_guess(stretch):
+    """A lower bound of phi0 (sin(phi0) / phi0 = stretch = l / l0 < 1, where T = 0).
+
+    The inverse of sin(phi)/phi = 1 - phi^2/6 + phi^4/120 to second order: it lies
+    below phi0 by 1e-7 (relative) at 1 % contraction, 7e-4 at 10 %, 2 % at 50 %.
+    """
+    contraction = 1.0 - stretch
+    return np.minimum(np.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+
+
 def _taut_angle_scalar(stretch: float) -> float:
     """phi0 in (0, pi) with sin(phi0) / phi0 = stretch = l / l0 < 1: where T = 0."""
-    # h = stretch * phi - sin(phi) is convex on (0, pi), negative, then positive. The
-    # start inverts sin(phi)/phi = 1 - phi^2/6 + phi^4/120; Newton from it overshoots
-    # right once at most, then converges monotonically from the right.
-    contraction = 1.0 - stretch
-    phi = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+    # h = stretch * phi - sin(phi) is convex on (0, pi), negative, then positive: Newton
+    # from the guess (left of the root) overshoots right once, then converges from
+    # the right.
+    phi = float(_taut_angle_guess(stretch))
     for _ in range(MAX_ITERATIONS):
         step = (stretch * phi - math.sin(phi)) / (stretch - math.cos(phi))
         phi = min(phi - step, _UPPER)
@@ -75,8 +89,21 @@ def _taut_angle_scalar(stretch: float) -> float:
     return phi
 
 
-def _evaluate_scalar(phi, coeffs):
-    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+def _slack_start_scalar(stretch: float) -> float:
+    """A start of the search at or below phi0, where the fibres are not yet taut.
+
+    Any such start serves: a root between it and phi0 is the first root, with T <= 0,
+    and the record reports it as slack. The guess is one when T <= 0 there.
+    """
+    contraction = 1.0 - stretch
+    phi = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+    if stretch * phi - math.sin(phi) <= 0.0:
+        return phi
+    return _taut_angle_scalar(stretch) * (1.0 - 1e-12)
+
+
+def _evaluate_scalar(phi, coeffs, sin=math.sin, cos=math.cos):
+    sin_phi, cos_phi = sin(phi), cos(phi)
     return reduced_equation(phi, sin_phi, cos_phi,
                             small_angle_terms_scalar(phi, sin_phi, cos_phi), coeffs)
 
@@ -85,17 +112,15 @@ def _lower_end_scalar(coeffs):
     """Steps 1 and 2 of the module doc: ``(status, lo, G(lo), G'(lo))``."""
     g0 = coeffs.cap_stretch - coeffs.cap_push
     if g0 >= 0.0:
-        return Status.SLACK, 0.0, g0, 0.0
+        return _SLACK, 0.0, g0, 0.0
     if coeffs.stretch < 1.0:
-        lo = _taut_angle_scalar(coeffs.stretch)
+        lo = _slack_start_scalar(coeffs.stretch)
         g, slope = _evaluate_scalar(lo, coeffs)
-        if g >= 0.0:
-            return Status.SLACK, lo, g, slope
-        return Status.OK, lo, g, slope
+        return (_SLACK if g >= 0.0 else _OK), lo, g, slope
     # G(0+) and G'(0+) from the series a ~ phi/3, d ~ 2 phi/3, l phi/l0 - sin phi ~
     # (l/l0 - 1) phi; at l = l0 the fibre term is cubic and this slope may be small.
     slope = (coeffs.rubber - 2.0 * coeffs.push) / 3.0 + coeffs.fibre * coeffs.elongation
-    return Status.OK, 0.0, g0, slope
+    return _OK, 0.0, g0, slope
 
 
 def _scan_scalar(coeffs, lo):
@@ -129,17 +154,64 @@ def _scan_scalar(coeffs, lo):
     return (a, left, g, slope) if g > 0.0 else None
 
 
+def _fibre_model_step(x, g, slope, fibre, hi):
+    """A step from a point where G < 0 and falls: the root of G with Q linearised.
+
+    G = Q + K (l phi / l0 - sin phi) with K = ``fibre``: the fibre term is known
+    exactly and convex, and it is what turns G up after a dip. The model keeps it and
+    replaces the rubber and pressure terms Q by their tangent at x:
+    m(phi) = g + C (phi - x) - K (sin phi - sin x), C = G'(x) + K cos x; convex, with
+    m(x) = g < 0, so one root lies right of x, found by Newton from the right.
+    Returns NaN where the model has no root below ``hi``.
+    """
+    c = slope + fibre * math.cos(x)
+    sin_x = math.sin(x)
+    phi = hi
+    for _ in range(MAX_ITERATIONS):
+        m = g + c * (phi - x) - fibre * (math.sin(phi) - sin_x)
+        if m <= 0.0:
+            return phi if phi < hi else _NAN
+        step = m / (c - fibre * math.cos(phi))
+        phi -= step
+        if step <= _MODEL_STEP * phi:
+            return phi
+    return phi
+
+
+def _straight_tube_step(g0, coeffs, hi):
+    """First step from phi = 0 at l >= l0: where the cubic fibre term cancels G(0+)."""
+    return min(math.cbrt(-6.0 * g0 / coeffs.fibre), 0.5 * hi)
+
+
 def _solve_phi_scalar(coeffs, below_membrane: bool):
     """Step 3 of the module doc for one point: ``(phi, status)``."""
     status, lo, g, slope = _lower_end_scalar(coeffs)
-    if status is not Status.OK:
+    if status is not _OK:
         return _NAN, status
-    # hi is a point where G > 0; below the membrane pressure pi is one (G(pi-) = +inf)
-    hi, bracketed, scanned = _UPPER, below_membrane, False
+    # hi: a point where G > 0; below the membrane pressure pi is one (G(pi-) = +inf)
+    hi, bracketed = _UPPER, below_membrane
+    seen_positive = scanned = False    # a point with G > 0 found; the scan done
+    model_tried = False
     x = lo
     curvature = math.inf   # |G''/G'|, estimated from the last two iterates
     for _ in range(MAX_ITERATIONS):
-        if slope <= 0.0 and g < 0.0 and hi == _UPPER and not scanned:
+        if slope > 0.0:
+            step = g / slope
+            new = x - step
+            # the error left after this step is about curvature/2 * step^2
+            if bracketed and (curvature * step * step <= _TOLERANCE2 * x
+                              or abs(step) <= _TOLERANCE * x):
+                return (new if lo < new < hi else x), _OK
+            if not lo < new < hi:
+                new = 0.5 * (lo + hi) if x > 0.0 else _straight_tube_step(g, coeffs, hi)
+        elif x == 0.0:
+            new = _straight_tube_step(g, coeffs, hi)
+        elif g < 0.0 and not (seen_positive or model_tried) and lo < (
+                model := _fibre_model_step(x, g, slope, coeffs.fibre, hi)) < hi:
+            # G falls: step to where the fibre term, exact, turns the model positive
+            new, model_tried = model, True
+        elif g < 0.0 and not (seen_positive or scanned):
+            model_tried = True
             # G < 0 and falling, no positive point yet: a dip before the hump or the far
             # side of it, which a Newton step cannot tell apart. Scan instead.
             scanned = True
@@ -147,19 +219,9 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
             if cell is None:
                 return _NAN, Status.NO_EQUILIBRIUM
             lo, hi, g, slope = cell
-            x, bracketed, curvature = hi, True, math.inf
+            x, curvature = hi, math.inf
+            bracketed = seen_positive = True
             continue
-        newton = x - g / slope if slope > 0.0 else _NAN
-        if bracketed:
-            step = abs(newton - x)
-            # the error left after this step is about curvature/2 * step^2
-            if 0.5 * curvature * step * step <= _TOLERANCE * x or step <= _TOLERANCE * x:
-                return (newton if lo < newton < hi else x), Status.OK
-        if lo < newton < hi:
-            new = newton
-        elif x == 0.0:
-            # from the straight tube: where the cubic fibre term cancels g0
-            new = min(math.cbrt(-6.0 * g / coeffs.fibre), 0.5 * (lo + hi))
         else:
             new = 0.5 * (lo + hi)
         new_g, new_slope = _evaluate_scalar(new, coeffs)
@@ -168,15 +230,15 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
         x, g, slope = new, new_g, new_slope
         if g > 0.0:
             hi = x
-            bracketed = True
+            bracketed = seen_positive = True
         elif g == 0.0:
-            return x, Status.OK
-        elif slope > 0.0 or hi < _UPPER:
+            return x, _OK
+        elif slope > 0.0 or seen_positive:
             lo = x
         # else G < 0 and falling with no positive point yet: x may lie past the hump,
         # so lo stays and the next pass scans from it
         if bracketed and hi - lo <= _TOLERANCE * x:
-            return x, Status.OK
+            return x, _OK
     return _NAN, Status.NOT_CONVERGED
 
 
@@ -280,8 +342,8 @@ def _inverse_scalar(params, target, length, max_pressure):
 # ====================================================================================
 
 def _taut_angle_array(stretch):
-    contraction = 1.0 - stretch
-    phi = np.minimum(np.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+    """:func:`_taut_angle_scalar` over an array of stretches l / l0 < 1."""
+    phi = _taut_angle_guess(stretch)
     active = np.arange(phi.size)
     for _ in range(MAX_ITERATIONS):
         x, lam = phi[active], stretch[active]
@@ -292,6 +354,38 @@ def _taut_angle_array(stretch):
         if not active.size:
             break
     return phi
+
+
+def _slack_start_array(stretch):
+    """:func:`_slack_start_scalar` over an array of stretches l / l0 < 1."""
+    phi = _taut_angle_guess(stretch)
+    taut = np.flatnonzero(stretch * phi - np.sin(phi) > 0.0)
+    if taut.size:
+        phi[taut] = _taut_angle_array(stretch[taut]) * (1.0 - 1e-12)
+    return phi
+
+
+def _fibre_model_step_array(x, g, slope, fibre, hi):
+    """:func:`_fibre_model_step` over arrays."""
+    c = slope + fibre * np.cos(x)
+    sin_x = np.sin(x)
+    phi = hi.copy()
+    result = np.full(x.size, np.nan)
+    active = np.arange(x.size)
+    for _ in range(MAX_ITERATIONS):
+        p, xa, f = phi[active], x[active], fibre[active]
+        m = g[active] + c[active] * (p - xa) - f * (np.sin(p) - sin_x[active])
+        low = m <= 0.0
+        result[active[low]] = np.where(p[low] < hi[active[low]], p[low], np.nan)
+        step = m / (c[active] - f * np.cos(p))
+        p = p - step
+        phi[active] = p
+        finished = ~low & (step <= _MODEL_STEP * p)
+        result[active[finished]] = p[finished]
+        active = active[~(low | finished)]
+        if not active.size:
+            break
+    return result
 
 
 def _evaluate_array(phi, coeffs):
@@ -338,82 +432,100 @@ def _scan_array(coeffs, lo):
 
 
 def _solve_phi_array(coeffs, below_membrane):
-    """:func:`_solve_phi_scalar` over 1-d arrays of coefficients."""
+    """:func:`_solve_phi_scalar` over 1-d arrays of coefficients, step for step."""
     n = coeffs.stretch.size
     phi = np.full(n, np.nan)
     status = np.full(n, Status.NOT_CONVERGED, dtype=np.int8)
     g0 = np.broadcast_to(coeffs.cap_stretch - coeffs.cap_push, (n,)).copy()
     status[g0 >= 0.0] = Status.SLACK
-    # lower end: phi0 where the fibres tighten, or the straight tube
+    # lower end: a start below phi0 where the fibres are slack, or the straight tube
     lo = np.zeros(n)
     g = g0
     slope = (coeffs.rubber - 2.0 * coeffs.push) / 3.0 + coeffs.fibre * coeffs.elongation
+    slope = np.broadcast_to(slope, (n,)).copy()
     contracted = np.flatnonzero((coeffs.stretch < 1.0) & (g0 < 0.0))
     if contracted.size:
-        lo[contracted] = _taut_angle_array(coeffs.stretch[contracted])
+        lo[contracted] = _slack_start_array(coeffs.stretch[contracted])
         g[contracted], slope[contracted] = _evaluate_array(lo[contracted],
                                                            _take(coeffs, contracted))
         status[contracted[g[contracted] >= 0.0]] = Status.SLACK
     active = np.flatnonzero(status == Status.NOT_CONVERGED)
     c = _take(coeffs, active)
+    fibre = np.broadcast_to(c.fibre, (active.size,))
     x, lo, g, slope = lo[active], lo[active], g[active], slope[active]
     bracketed = below_membrane[active].copy()
     hi = np.full(active.size, _UPPER)
-    scanned = np.zeros(active.size, dtype=bool)
+    seen = np.zeros(active.size, dtype=bool)          # a point with G > 0 found
+    scanned = np.zeros(active.size, dtype=bool)       # the scan done
+    model_tried = np.zeros(active.size, dtype=bool)
     curvature = np.full(active.size, np.inf)
     for _ in range(MAX_ITERATIONS):
         if not active.size:
             break
-        scan = (slope <= 0.0) & (g < 0.0) & (hi == _UPPER) & ~scanned
-        if scan.any():
-            rows = np.flatnonzero(scan)
-            found, a, b, g_b, slope_b = _scan_array(_take(c, rows), lo[rows])
-            scanned[rows] = True
-            status[active[rows[~found]]] = Status.NO_EQUILIBRIUM
-            hit = rows[found]
+        rising = slope > 0.0
+        with np.errstate(divide='ignore', invalid='ignore'):
+            step = np.where(rising, g / slope, np.nan)
+            newton = x - step
+            done = bracketed & rising & ((curvature * step * step <= _TOLERANCE2 * x)
+                                         | (np.abs(step) <= _TOLERANCE * x))
+        inside = (lo < newton) & (newton < hi)
+        result = np.where(inside, newton, x)
+        new = np.where(rising & inside, newton, 0.5 * (lo + hi))
+        at_zero = (x == 0.0) & ~(rising & inside)
+        if at_zero.any():
+            new[at_zero] = np.minimum(np.cbrt(-6.0 * g[at_zero] / fibre[at_zero]),
+                                      0.5 * hi[at_zero])
+        falling = ~rising & (x > 0.0) & (g < 0.0) & ~seen
+        skip = np.zeros(active.size, dtype=bool)
+        try_model = np.flatnonzero(falling & ~model_tried)
+        if try_model.size:
+            model = _fibre_model_step_array(x[try_model], g[try_model], slope[try_model],
+                                            fibre[try_model], hi[try_model])
+            valid = (lo[try_model] < model) & (model < hi[try_model])
+            new[try_model[valid]] = model[valid]
+            model_tried[try_model] = True
+            skip[try_model[valid]] = True      # not a scan candidate this pass
+        scan = np.flatnonzero(falling & ~skip & ~scanned)
+        if scan.size:
+            found, a, b, g_b, slope_b = _scan_array(_take(c, scan), lo[scan])
+            scanned[scan] = True
+            hit = scan[found]
             lo[hit], hi[hit], x[hit], g[hit], slope[hit] = (a[found], b[found], b[found],
                                                             g_b[found], slope_b[found])
-            bracketed[hit], curvature[hit] = True, np.inf
-            keep = np.ones(active.size, dtype=bool)
-            keep[rows[~found]] = False
-            active, c = active[keep], _take(c, keep)
-            x, lo, hi, g, slope, bracketed, curvature, scanned = (
-                v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned))
-            continue
+            bracketed[hit], seen[hit], curvature[hit] = True, True, np.inf
+            status[active[scan[~found]]] = Status.NO_EQUILIBRIUM
+        moving = np.ones(active.size, dtype=bool)
+        moving[scan] = False                   # scanned points start afresh next pass
+        moving &= ~done
+        index = np.flatnonzero(moving)
+        new_g, new_slope = _evaluate_array(new[index], _take(c, index))
+        x_old, slope_old = x[index], slope[index]
+        dx = new[index] - x_old
         with np.errstate(divide='ignore', invalid='ignore'):
-            newton = np.where(slope > 0.0, x - g / slope, np.nan)
-            step = np.abs(newton - x)
-            done = bracketed & ((step <= _TOLERANCE * x)
-                                | (0.5 * curvature * step * step <= _TOLERANCE * x))
-        inside = (lo < newton) & (newton < hi)
-        result = np.where(done & inside, newton, x)
-        with np.errstate(invalid='ignore', divide='ignore'):
-            new = np.where(inside, newton,
-                           np.where(x == 0.0,
-                                    np.minimum(np.cbrt(-6.0 * g / c.fibre), 0.5 * (lo + hi)),
-                                    0.5 * (lo + hi)))
-        new_g, new_slope = _evaluate_array(new, c)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            curvature = np.where(x > 0.0,
-                                 np.abs((new_slope - slope) / ((new - x) * new_slope)),
-                                 curvature)
-        x, g, slope = new, new_g, new_slope
-        positive, zero = g > 0.0, g == 0.0
+            estimate = np.abs((new_slope - slope_old) / (dx * new_slope))
+        update = (x_old > 0.0) & (dx != 0.0) & (new_slope != 0.0)
+        curvature[index[update]] = estimate[update]
+        x[index], g[index], slope[index] = new[index], new_g, new_slope
+        positive = moving.copy()
+        positive[index] = new_g > 0.0
+        zero = np.zeros(active.size, dtype=bool)
+        zero[index] = new_g == 0.0
         hi = np.where(positive, x, hi)
-        bracketed = bracketed | positive
+        bracketed |= positive
+        seen |= positive
         # G < 0 and falling with no positive point yet: x may lie past the hump, so lo
         # stays and the next pass scans from it
-        lo = np.where(~positive & ~zero & ((slope > 0.0) | (hi < _UPPER)), x, lo)
-        converged = zero | (bracketed & (hi - lo <= _TOLERANCE * x))
-        # points that were done before this step keep their earlier result
+        raise_lo = moving & ~positive & ~zero & ((slope > 0.0) | seen)
+        lo = np.where(raise_lo, x, lo)
+        converged = moving & (zero | (bracketed & (hi - lo <= _TOLERANCE * x)))
         phi[active[done]] = result[done]
-        fresh = converged & ~done
-        phi[active[fresh]] = x[fresh]
-        status[active[done | fresh]] = Status.OK
-        keep = ~(done | converged)
-        active, c = active[keep], _take(c, keep)
-        x, lo, hi, g, slope, bracketed, curvature, scanned = (
-            v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned))
+        phi[active[converged]] = x[converged]
+        status[active[done | converged]] = Status.OK
+        keep = ~(done | converged) & (status[active] == Status.NOT_CONVERGED)
+        active, c, fibre = active[keep], _take(c, keep), fibre[keep]
+        x, lo, hi, g, slope, bracketed, curvature, scanned, seen, model_tried = (
+            v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned, seen,
+                              model_tried))
     return phi, status
 
 
@@ -441,7 +553,15 @@ def _record_array(params, pressure, length, phi, status) -> Equilibrium:
                        tension, max_radius, strain, status)
 
 
+#: Points per block of the array path: small enough to stay in the CPU caches.
+_BLOCK = 16384
+
+
 def _forward_array(params, pressure, length):
+    if pressure.size > _BLOCK:
+        blocks = [_forward_array(params, pressure[i:i + _BLOCK], length[i:i + _BLOCK])
+                  for i in range(0, pressure.size, _BLOCK)]
+        return Equilibrium(*(np.concatenate(field) for field in zip(*blocks)))
     valid = np.isfinite(pressure) & np.isfinite(length) & (length > 0.0)
     phi = np.full(pressure.shape, np.nan)
     status = np.full(pressure.shape, Status.INVALID_INPUT, dtype=np.int8)
@@ -541,7 +661,7 @@ def _lower_status_array(coeffs):
     status[g0 >= 0.0] = Status.SLACK
     contracted = np.flatnonzero((coeffs.stretch < 1.0) & (g0 < 0.0))
     if contracted.size:
-        lo = _taut_angle_array(coeffs.stretch[contracted])
+        lo = _slack_start_array(coeffs.stretch[contracted])
         g, _ = _evaluate_array(lo, _take(coeffs, contracted))
         status[contracted[g >= 0.0]] = Status.SLACK
     return status
@@ -552,8 +672,11 @@ def _lower_status_array(coeffs):
 # ====================================================================================
 
 def _is_scalar(*values) -> bool:
-    # isinstance first: np.ndim costs about a microsecond a call
-    return all(isinstance(v, (float, int)) or np.ndim(v) == 0 for v in values)
+    # type checks first: np.ndim costs about a microsecond a call
+    for value in values:
+        if type(value) is not float and type(value) is not int and np.ndim(value) != 0:
+            return False
+    return True
 
 
 def _as_arrays(*values):

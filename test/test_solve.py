@@ -288,9 +288,10 @@ def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual
     if record.status.has_equilibrium:
         assert max(exact_residual(params, record)) <= 1e-9
         if scan is not None:
-            # no root of eq. (4) lies before the one returned
-            assert record.phi >= scan[0] * (1 - 1e-9)
-            assert record.phi <= scan[1] * (1 + 1e-9) or record.phi < 1e-2
+            # no root of eq. (4) lies before the one returned (the scan evaluates the
+            # paper's form in double precision, which loses 2 log10(1/phi) digits)
+            assert record.phi >= scan[0] * (1 - 1e-6) or record.phi < 1e-4
+            assert record.phi <= scan[1] * (1 + 1e-6) or record.phi < 1e-2
         assert record.fibre_tension > 0
     else:
         assert math.isnan(record.force)
