@@ -1,0 +1,103 @@
+"""The one place where ROS messages become core calls and results become messages.
+
+Pressures: sensor_msgs/FluidPressure defines ``fluid_pressure`` as absolute [Pa]; the
+model works in gauge pressure. With ``pressure_reference = 'absolute'`` (the default)
+gauge = reading - ambient_pressure; with ``'gauge'`` the reading is taken as gauge
+already (drivers that publish gauge in that message). Commands go out in the same
+reference as the input.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import FluidPressure
+
+from sfm_core import Equilibrium, Status
+from sfm_muscle.msg import MuscleState
+
+#: The accepted values of the node's ``pressure_reference`` parameter.
+PRESSURE_REFERENCES = ('absolute', 'gauge')
+
+
+class Reading(NamedTuple):
+    """A converted input: the value in the model's terms, or why it cannot be used."""
+
+    value: float            # gauge pressure [Pa] or length [m]; NaN when unusable
+    error: str | None       # None when the value is usable
+
+
+def gauge_pressure(reading: float, reference: str, ambient: float) -> Reading:
+    """Gauge pressure [Pa] from a FluidPressure reading [Pa] in ``reference``."""
+    if not math.isfinite(reading):
+        return Reading(math.nan, f'pressure {reading} Pa is not finite')
+    gauge = reading - ambient if reference == 'absolute' else reading
+    if gauge < 0.0:
+        below = (f'{reading:g} Pa is below ambient {ambient:g} Pa' if reference == 'absolute'
+                 else f'gauge pressure {reading:g} Pa is negative (below ambient)')
+        return Reading(math.nan, f'pressure {below}')
+    return Reading(gauge, None)
+
+
+def measured_length(value: float) -> Reading:
+    """A measured length [m], usable when finite and positive."""
+    if not (math.isfinite(value) and value > 0.0):
+        return Reading(math.nan, f'length {value} m must be finite and > 0')
+    return Reading(value, None)
+
+
+def requested_length(value: float, latest: Reading | None) -> Reading:
+    """A service's length: 0 or non-finite means the latest measured length."""
+    if math.isfinite(value) and value != 0.0:
+        return measured_length(value)
+    if latest is None:
+        return Reading(math.nan, 'no length given and none measured yet on "length"')
+    return latest
+
+
+def pressure_message(gauge: float, reference: str, ambient: float,
+                     stamp: Time) -> FluidPressure:
+    """A FluidPressure command [Pa] in ``reference`` for a gauge pressure [Pa]."""
+    message = FluidPressure()
+    message.header.stamp = stamp
+    message.fluid_pressure = gauge + ambient if reference == 'absolute' else gauge
+    message.variance = 0.0
+    return message
+
+
+def state_message(record: Equilibrium, stamp: Time, frame_id: str = '') -> MuscleState:
+    """A MuscleState from a scalar result record."""
+    message = MuscleState()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    for name in ('pressure', 'length', 'contraction', 'force', 'fibre_tension',
+                 'fibre_length', 'phi', 'curvature_radius', 'max_radius', 'max_strain'):
+        setattr(message, name, float(getattr(record, name)))
+    status = Status(int(record.status))
+    message.status = int(status)
+    message.status_label = status.label
+    return message
+
+
+def invalid_state(pressure: float, length: float, stamp: Time) -> MuscleState:
+    """A MuscleState for inputs the model cannot use (status INVALID_INPUT)."""
+    nan = math.nan
+    record = Equilibrium(nan, pressure, length, nan, nan, nan, nan, nan, nan, nan,
+                         Status.INVALID_INPUT)
+    return state_message(record, stamp)
+
+
+def published_force(record: Equilibrium) -> float | None:
+    """The value for the ``force`` topic: F where it pulls, 0 where it cannot, else None.
+
+    SLACK and NO_PULL are valid inputs at which the muscle exerts no pull (0 N); no
+    value is published where no equilibrium exists or the input is invalid.
+    """
+    status = Status(int(record.status))
+    if status.pulls:
+        return float(record.force)
+    if status in (Status.SLACK, Status.NO_PULL):
+        return 0.0
+    return None

@@ -1,0 +1,307 @@
+"""The ``muscle_node``: the straight-fibres muscle model served to ROS 2.
+
+Relative names, so that the namespace places it (``/muscle/force`` ...):
+
+    subscriptions  pressure (sensor_msgs/FluidPressure), length (std_msgs/Float64, m),
+                   force_target (std_msgs/Float64, N)
+    publications   force (std_msgs/Float64, N), state (sfm_muscle/MuscleState),
+                   pressure_command (sensor_msgs/FluidPressure), /diagnostics
+    services       inverse_pressure (sfm_muscle/InversePressure),
+                   predict_force (sfm_muscle/PredictForce)
+
+Every model parameter of sfm_core is a ROS parameter with a descriptor (unit, range);
+a change is validated as a whole by the core and applied atomically, or refused with
+the reason. Messages in, one core call, messages out: the model is sfm_core's.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import NamedTuple
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, load_parameters,
+                      solve_force, solve_pressure)
+from sfm_muscle.msg import MuscleState
+from sfm_muscle.srv import InversePressure, PredictForce
+
+from . import conversions
+from .conversions import Reading
+
+NODE_NAME = 'muscle_node'
+
+#: Inputs from sensor drivers: best effort accepts both best-effort and reliable
+#: publishers; a short queue keeps the newest sample, which is all the model wants.
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
+#: Outputs: reliable, so that reliable and best-effort subscribers both match.
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: Seconds between two throttled warnings of the same kind.
+WARN_PERIOD = 5.0
+
+
+class Setting(NamedTuple):
+    """One of the node's own parameters (the model's come from sfm_core)."""
+
+    name: str
+    default: float | str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+
+
+NODE_SETTINGS = (
+    Setting('pressure_reference', 'absolute',
+            "how 'pressure' readings are meant: 'absolute' (FluidPressure's definition; "
+            "gauge = reading - ambient_pressure) or 'gauge'"),
+    Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
+    Setting('input_timeout', 1.0,
+            'age [s] after which an input counts as stale in the diagnostics', 1e-3, 3600.0),
+    Setting('max_pressure', 1e6,
+            'highest gauge pressure [Pa] the inverse solves may ask for', 1.0, 1e8),
+)
+
+
+def _descriptor(description: str, minimum=None, maximum=None, integer=False):
+    descriptor = ParameterDescriptor(description=description)
+    if minimum is not None and integer:
+        descriptor.integer_range = [IntegerRange(from_value=int(minimum),
+                                                 to_value=int(maximum), step=1)]
+    elif minimum is not None:
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(minimum), to_value=float(maximum), step=0.0)]
+    return descriptor
+
+
+class MuscleNode(Node):
+    """Force from pressure and length; pressure for a target force."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        prototype = load_parameters()
+        for spec in PARAMETER_SPECS:
+            self.declare_parameter(spec.name, getattr(prototype, spec.name), _descriptor(
+                f'{spec.symbol}: {spec.description} [{spec.unit}]', spec.minimum,
+                spec.maximum, spec.integer))
+        for setting in NODE_SETTINGS:
+            self.declare_parameter(setting.name, setting.default, _descriptor(
+                setting.description, setting.minimum, setting.maximum))
+        self._muscle = self._muscle_from_parameters()
+        self._check_settings({s.name: self.get_parameter(s.name).value
+                              for s in NODE_SETTINGS})
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._pressure: Reading | None = None
+        self._length: Reading | None = None
+        self._pressure_time = self._length_time = None
+        self._last_state = None
+
+        self._force_pub = self.create_publisher(Float64, 'force', OUTPUT_QOS)
+        self._state_pub = self.create_publisher(MuscleState, 'state', OUTPUT_QOS)
+        self._command_pub = self.create_publisher(FluidPressure, 'pressure_command',
+                                                  OUTPUT_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(FluidPressure, 'pressure', self._on_pressure, SENSOR_QOS)
+        self.create_subscription(Float64, 'length', self._on_length, SENSOR_QOS)
+        self.create_subscription(Float64, 'force_target', self._on_force_target, SENSOR_QOS)
+        self.create_service(InversePressure, 'inverse_pressure', self._inverse_pressure)
+        self.create_service(PredictForce, 'predict_force', self._predict_force)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f'serving the muscle model (l0 = {self._muscle.initial_length} m, '
+            f'pressure reference: {self._setting("pressure_reference")})')
+
+    # -- parameters --------------------------------------------------------------------
+
+    def _setting(self, name):
+        return self.get_parameter(name).value
+
+    def _muscle_from_parameters(self) -> MuscleParameters:
+        return MuscleParameters.from_mapping(
+            {spec.name: self.get_parameter(spec.name).value for spec in PARAMETER_SPECS})
+
+    @staticmethod
+    def _check_settings(settings):
+        reference = settings.get('pressure_reference')
+        if reference is not None and reference not in conversions.PRESSURE_REFERENCES:
+            raise ValueError(f"pressure_reference = {reference!r}: expected one of "
+                             f"{', '.join(conversions.PRESSURE_REFERENCES)}")
+
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        """Accept a change only if the whole resulting parameter set is valid."""
+        changes = {p.name: p.value for p in parameters}
+        model = {k: v for k, v in changes.items() if any(k == s.name for s in PARAMETER_SPECS)}
+        try:
+            self._check_settings(changes)
+            if model:
+                self._muscle.replace(**model)
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        self._muscle = self._muscle_from_parameters()
+        self.get_logger().info('parameters set: ' + ', '.join(
+            f'{p.name} = {p.value}' for p in parameters))
+
+    # -- topics ------------------------------------------------------------------------
+
+    def _on_pressure(self, message: FluidPressure) -> None:
+        self._pressure = conversions.gauge_pressure(
+            message.fluid_pressure, self._setting('pressure_reference'),
+            self._setting('ambient_pressure'))
+        self._pressure_time = self.get_clock().now()
+        stamp = message.header.stamp
+        if stamp.sec == 0 and stamp.nanosec == 0:
+            stamp = self._pressure_time.to_msg()
+        self._update(stamp)
+
+    def _on_length(self, message: Float64) -> None:
+        self._length = conversions.measured_length(message.data)
+        self._length_time = self.get_clock().now()
+        self._update(self._length_time.to_msg())
+
+    def _update(self, stamp) -> None:
+        """Both inputs known: solve, publish the state and, where it is defined, the force."""
+        if self._pressure is None or self._length is None:
+            return
+        error = self._pressure.error or self._length.error
+        if error:
+            self._warn(error)
+            self._last_state = conversions.invalid_state(self._pressure.value,
+                                                         self._length.value, stamp)
+            self._state_pub.publish(self._last_state)
+            return
+        record = solve_force(self._muscle, self._pressure.value, self._length.value)
+        self._last_state = conversions.state_message(record, stamp)
+        self._state_pub.publish(self._last_state)
+        force = conversions.published_force(record)
+        if force is None:
+            self._warn(f'{record.status.label}: {record.status.meaning} '
+                       f'(p = {record.pressure:g} Pa, l = {record.length:g} m)')
+            return
+        self._force_pub.publish(Float64(data=force))
+
+    def _on_force_target(self, message: Float64) -> None:
+        record, error = self._solve_inverse(message.data, math.nan)
+        if error:
+            self._warn(f'force_target {message.data} N: {error}')
+            return
+        self._command_pub.publish(conversions.pressure_message(
+            record.pressure, self._setting('pressure_reference'),
+            self._setting('ambient_pressure'), self.get_clock().now().to_msg()))
+
+    def _warn(self, text: str) -> None:
+        self.get_logger().warning(text, throttle_duration_sec=WARN_PERIOD)
+
+    # -- services ----------------------------------------------------------------------
+
+    def _solve_inverse(self, force: float, length: float):
+        """The inverse solve behind the service and the stream: ``(record, error)``."""
+        length = conversions.requested_length(length, self._length)
+        if length.error:
+            return None, length.error
+        if not (math.isfinite(force) and force >= 0.0):
+            return None, f'target force {force} N must be finite and >= 0'
+        record = solve_pressure(self._muscle, force, length.value,
+                                self._setting('max_pressure'))
+        if not record.status.has_equilibrium:
+            return record, f'{record.status.label}: {record.status.meaning}'
+        return record, None
+
+    def _inverse_pressure(self, request, response):
+        record, error = self._solve_inverse(request.force, request.length)
+        response.success = error is None
+        response.pressure = record.pressure if error is None else math.nan
+        response.message = error or record.status.label
+        if record is not None:
+            response.state = conversions.state_message(record, self._now())
+        return response
+
+    def _predict_force(self, request, response):
+        length = conversions.requested_length(request.length, self._length)
+        pressure = conversions.gauge_pressure(request.pressure, 'gauge', 0.0)
+        error = pressure.error or length.error
+        if error:
+            response.success, response.message, response.force = False, error, math.nan
+            return response
+        record = solve_force(self._muscle, pressure.value, length.value)
+        force = conversions.published_force(record)
+        response.success = force is not None
+        response.force = math.nan if force is None else force
+        response.message = f'{record.status.label}: {record.status.meaning}'
+        response.state = conversions.state_message(record, self._now())
+        return response
+
+    def _now(self):
+        return self.get_clock().now().to_msg()
+
+    # -- diagnostics -------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        level, message = self._diagnosis()
+        status = DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}',
+                                  message=message, hardware_id='sfm_muscle')
+        state = self._last_state
+        if state is not None:
+            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
+                ('pressure [Pa]', state.pressure), ('length [m]', state.length),
+                ('force [N]', state.force), ('max_strain [1]', state.max_strain),
+                ('status', state.status_label))]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._now()
+        self._diagnostics_pub.publish(array)
+
+    def _diagnosis(self):
+        if self._last_state is None:
+            return DiagnosticStatus.WARN, 'waiting for pressure and length'
+        timeout = self._setting('input_timeout')
+        now = self.get_clock().now()
+        for name, time in (('pressure', self._pressure_time), ('length', self._length_time)):
+            if (now - time).nanoseconds * 1e-9 > timeout:
+                return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
+        status = Status(self._last_state.status)
+        if status in (Status.INVALID_INPUT, Status.NO_EQUILIBRIUM, Status.NOT_CONVERGED):
+            return DiagnosticStatus.ERROR, f'{status.label}: {status.meaning}'
+        if status is Status.STRAIN_LIMIT:
+            return DiagnosticStatus.WARN, f'{status.label}: {status.meaning}'
+        return DiagnosticStatus.OK, f'{status.label}: {status.meaning}'
+
+
+def main(args=None) -> int:
+    """Run the node until it is interrupted (SIGINT or an external shutdown)."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = MuscleNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as error:    # invalid parameters at start-up
+        rclpy.logging.get_logger(NODE_NAME).fatal(f'cannot start: {error}')
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
