@@ -14,5 +14,6 @@ setup(
     python_requires='>=3.10',
     install_requires=['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6'],
     data_files=[('share/sfm_muscle/config', ['config/prototype.yaml'])],
-    entry_points={'console_scripts': ['sfm = sfm_core.cli:main']},
+    entry_points={'console_scripts': ['sfm = sfm_core.cli:main',
+                                      'sfm-ros = sfm_ros.client:main']},
 )

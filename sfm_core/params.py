@@ -273,6 +273,32 @@ def load_parameters(path: str | Path | None = None) -> MuscleParameters:
         If the file cannot be read or parsed, or holds invalid parameters.
     """
     path = Path(path) if path is not None else prototype_file()
+    values = read_parameter_section(path)
+    model_values = {key: value for key, value in values.items() if key in SPECS_BY_NAME}
+    try:
+        return MuscleParameters.from_mapping(model_values)
+    except ValueError as error:
+        raise ValueError(f'{path}: {error}') from None
+
+
+def parse_value(text: str) -> Any:
+    """A parameter value written as in a YAML file or a ``-p name:=value`` argument."""
+    return yaml.load(text, Loader=_Loader)
+
+
+def read_parameter_section(path: str | Path) -> dict[str, Any]:
+    """All values of the ``muscle_node`` section of a ROS 2 parameter file, unvalidated.
+
+    The section's key may carry a namespace or wildcard (``/muscle/muscle_node``,
+    ``/**/muscle_node``, ``/**``). Used by the node, which takes its settings from the
+    same file.
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read or has no such section.
+    """
+    path = Path(path)
     try:
         document = yaml.load(path.read_text(), Loader=_Loader)
     except (OSError, yaml.YAMLError) as error:
@@ -281,11 +307,7 @@ def load_parameters(path: str | Path | None = None) -> MuscleParameters:
     if values is None:
         raise ValueError(f'{path}: expected a mapping "{NODE_NAME}: ros__parameters: ..." '
                          'or a plain mapping of parameter names')
-    model_values = {key: value for key, value in values.items() if key in SPECS_BY_NAME}
-    try:
-        return MuscleParameters.from_mapping(model_values)
-    except ValueError as error:
-        raise ValueError(f'{path}: {error}') from None
+    return dict(values)
 
 
 def _ros_parameters(document: Any) -> Mapping[str, Any] | None:

@@ -23,28 +23,28 @@ PRESSURE_REFERENCES = ('absolute', 'gauge')
 
 
 class Reading(NamedTuple):
-    """A converted input: the value in the model's terms, or why it cannot be used."""
+    """A converted input: its value in the model's terms, and why it is unusable, if so."""
 
-    value: float            # gauge pressure [Pa] or length [m]; NaN when unusable
+    value: float            # gauge pressure [Pa] or length [m], as received
     error: str | None       # None when the value is usable
 
 
 def gauge_pressure(reading: float, reference: str, ambient: float) -> Reading:
     """Gauge pressure [Pa] from a FluidPressure reading [Pa] in ``reference``."""
-    if not math.isfinite(reading):
-        return Reading(math.nan, f'pressure {reading} Pa is not finite')
     gauge = reading - ambient if reference == 'absolute' else reading
+    if not math.isfinite(reading):
+        return Reading(gauge, f'pressure {reading} Pa is not finite')
     if gauge < 0.0:
         below = (f'{reading:g} Pa is below ambient {ambient:g} Pa' if reference == 'absolute'
                  else f'gauge pressure {reading:g} Pa is negative (below ambient)')
-        return Reading(math.nan, f'pressure {below}')
+        return Reading(gauge, f'pressure {below}')
     return Reading(gauge, None)
 
 
 def measured_length(value: float) -> Reading:
     """A measured length [m], usable when finite and positive."""
     if not (math.isfinite(value) and value > 0.0):
-        return Reading(math.nan, f'length {value} m must be finite and > 0')
+        return Reading(value, f'length {value} m must be finite and > 0')
     return Reading(value, None)
 
 

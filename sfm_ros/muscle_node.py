@@ -27,12 +27,14 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
 from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, load_parameters,
                       solve_force, solve_pressure)
+from sfm_core.params import parse_value, read_parameter_section
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
@@ -86,6 +88,39 @@ def _descriptor(description: str, minimum=None, maximum=None, integer=False):
         descriptor.floating_point_range = [FloatingPointRange(
             from_value=float(minimum), to_value=float(maximum), step=0.0)]
     return descriptor
+
+
+def parameter_file_overrides(argv) -> list[RosParameter]:
+    """The ``muscle_node`` sections of the ``--params-file`` arguments, as overrides.
+
+    ``-p name:=value`` arguments are taken in their place among them.
+
+    rcl applies a section keyed ``muscle_node`` only to a node outside any namespace;
+    users expect the prototype's file to configure the node wherever it is placed
+    (``-r __ns:=/muscle``, a launch file's namespace), so the node reads it itself.
+    Later files win, as with rcl.
+    """
+    args = list(argv)
+    if '--ros-args' not in args:
+        return []
+    values = {}
+    ros_args = args[args.index('--ros-args') + 1:]
+    for flag, argument in zip(ros_args, ros_args[1:]):
+        if flag == '--params-file':
+            values.update(read_parameter_section(argument))
+        elif flag in ('-p', '--param'):
+            # a later -p must still win over an earlier file, as rcl has it
+            name, _, text = argument.partition(':=')
+            values[name] = parse_value(text)
+    declared = {spec.name: (int if spec.integer else float) for spec in PARAMETER_SPECS}
+    declared.update({s.name: type(s.default) for s in NODE_SETTINGS})
+    overrides = []
+    for name, value in values.items():
+        kind = declared.get(name)
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)          # YAML writes 101325 for a double
+        overrides.append(RosParameter(name, value=value))
+    return overrides
 
 
 class MuscleNode(Node):
@@ -286,10 +321,11 @@ class MuscleNode(Node):
 
 def main(args=None) -> int:
     """Run the node until it is interrupted (SIGINT or an external shutdown)."""
-    rclpy.init(args=args)
+    argv = sys.argv if args is None else args
+    rclpy.init(args=argv)
     node = None
     try:
-        node = MuscleNode()
+        node = MuscleNode(parameter_overrides=parameter_file_overrides(argv))
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

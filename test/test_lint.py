@@ -7,8 +7,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
+SOURCES = ['sfm_core', 'sfm_ros', 'test', 'bench', 'setup.py', 'scripts/fix_ros_wheels.py',
+           'launch/muscle.launch.py', 'nodes/muscle_node']
+
+
 def test_flake8_and_pep257():
-    result = subprocess.run(
-        [sys.executable, '-m', 'flake8', 'sfm_core', 'sfm_ros', 'test', 'bench', 'setup.py'],
-        cwd=ROOT, capture_output=True, text=True)
+    result = subprocess.run([sys.executable, '-m', 'flake8', *SOURCES],
+                            cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr

@@ -1,0 +1,214 @@
+"""``sfm-ros``: talk to a running muscle node without the ROS command line.
+
+    sfm-ros echo force|state|pressure_command [--count N]
+    sfm-ros pub --pressure P --length L [--rate HZ] [--count N]
+    sfm-ros ramp --from P0 --to P1 --length L [--steps N] [--rate HZ]
+    sfm-ros predict --pressure P [--length L]
+    sfm-ros inverse --force F [--length L]
+    sfm-ros target --force F
+
+Pressures on the command line are gauge [Pa]; ``pub`` and ``ramp`` send them as
+FluidPressure in the node's reference (absolute by default: gauge + ``--ambient``).
+``--namespace`` (default /muscle) selects the node. Results print as JSON lines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from sfm_muscle.msg import MuscleState
+from sfm_muscle.srv import InversePressure, PredictForce
+
+from .muscle_node import OUTPUT_QOS, SENSOR_QOS
+
+TOPIC_TYPES = {'force': Float64, 'state': MuscleState, 'pressure_command': FluidPressure}
+#: How long to wait for the node to appear [s]: discovery can take a few seconds.
+DISCOVERY_TIMEOUT = 10.0
+
+
+def _message_dict(message):
+    if isinstance(message, Float64):
+        return {'data': message.data}
+    if isinstance(message, FluidPressure):
+        return {'fluid_pressure': message.fluid_pressure}
+    values = {}
+    for name in message.get_fields_and_field_types():
+        value = getattr(message, name)
+        if name == 'header':
+            value = value.stamp.sec + value.stamp.nanosec * 1e-9
+        elif hasattr(value, 'get_fields_and_field_types'):
+            value = _message_dict(value)
+        values[name] = None if isinstance(value, float) and not math.isfinite(value) else value
+    return values
+
+
+def _print(values) -> None:
+    values = {k: None if isinstance(v, float) and not math.isfinite(v) else v
+              for k, v in values.items()}
+    print(json.dumps(values), flush=True)
+
+
+class Client(Node):
+    """A short-lived node that publishes, subscribes and calls the muscle node."""
+
+    def __init__(self, namespace: str):
+        super().__init__('sfm_ros_client')
+        self.prefix = namespace.rstrip('/') + '/'
+
+    def topic(self, name: str) -> str:
+        """The muscle node's topic ``name`` under the namespace."""
+        return self.prefix + name
+
+    def wait_for_subscribers(self, publisher, timeout=DISCOVERY_TIMEOUT) -> None:
+        """Wait until the node subscribes to ``publisher`` (or fail after ``timeout``)."""
+        end = time.monotonic() + timeout
+        while publisher.get_subscription_count() == 0:
+            if time.monotonic() > end:
+                raise TimeoutError(f'no subscriber on {publisher.topic_name} after '
+                                   f'{timeout} s: is the node running in this namespace?')
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+    def call(self, service_type, name, request):
+        """Call the node's service ``name`` and return its response."""
+        client = self.create_client(service_type, self.topic(name))
+        if not client.wait_for_service(timeout_sec=DISCOVERY_TIMEOUT):
+            raise TimeoutError(f'service {self.topic(name)} not available')
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(self, future, timeout_sec=DISCOVERY_TIMEOUT)
+        if future.result() is None:
+            raise TimeoutError(f'no response from {self.topic(name)}')
+        return future.result()
+
+
+def _pressure_message(gauge: float, args) -> FluidPressure:
+    value = gauge + args.ambient if args.reference == 'absolute' else gauge
+    return FluidPressure(fluid_pressure=value)
+
+
+def _echo(client: Client, args) -> None:
+    received = []
+    client.create_subscription(TOPIC_TYPES[args.topic], client.topic(args.topic),
+                               lambda m: received.append(m), SENSOR_QOS)
+    count = 0
+    while args.count == 0 or count < args.count:
+        rclpy.spin_once(client, timeout_sec=0.1)
+        while received and (args.count == 0 or count < args.count):
+            _print(_message_dict(received.pop(0)))
+            count += 1
+
+
+def _publish(client: Client, args, pressures) -> None:
+    pressure_pub = client.create_publisher(FluidPressure, client.topic('pressure'),
+                                           OUTPUT_QOS)
+    length_pub = client.create_publisher(Float64, client.topic('length'), OUTPUT_QOS)
+    forces = []
+    client.create_subscription(Float64, client.topic('force'),
+                               lambda m: forces.append(m.data), SENSOR_QOS)
+    client.wait_for_subscribers(pressure_pub)
+    client.wait_for_subscribers(length_pub)
+    period = 1.0 / args.rate
+    for gauge in pressures:
+        length_pub.publish(Float64(data=args.length))
+        pressure_pub.publish(_pressure_message(gauge, args))
+        end = time.monotonic() + period
+        while time.monotonic() < end:
+            rclpy.spin_once(client, timeout_sec=max(0.0, end - time.monotonic()))
+        _print({'pressure': gauge, 'length': args.length,
+                'force': forces[-1] if forces else None})
+
+
+def _target(client: Client, args) -> None:
+    target_pub = client.create_publisher(Float64, client.topic('force_target'), OUTPUT_QOS)
+    commands = []
+    client.create_subscription(FluidPressure, client.topic('pressure_command'),
+                               lambda m: commands.append(m.fluid_pressure), SENSOR_QOS)
+    client.wait_for_subscribers(target_pub)
+    end = time.monotonic() + DISCOVERY_TIMEOUT
+    while not commands and time.monotonic() < end:
+        target_pub.publish(Float64(data=args.force))
+        rclpy.spin_once(client, timeout_sec=0.2)
+    _print({'force_target': args.force,
+            'pressure_command': commands[0] if commands else None})
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='sfm-ros', description=__doc__.split('\n')[0])
+    parser.add_argument('--namespace', default='/muscle', help='the node\'s namespace')
+    parser.add_argument('--reference', choices=('absolute', 'gauge'), default='absolute',
+                        help="the node's pressure_reference (default absolute)")
+    parser.add_argument('--ambient', type=float, default=101325.0,
+                        help='ambient pressure [Pa] for absolute readings')
+    commands = parser.add_subparsers(dest='command', required=True)
+    echo = commands.add_parser('echo', help='print messages of a topic')
+    echo.add_argument('topic', choices=sorted(TOPIC_TYPES))
+    echo.add_argument('--count', type=int, default=0, help='stop after N (0: never)')
+    pub = commands.add_parser('pub', help='publish a pressure and a length')
+    pub.add_argument('--pressure', type=float, required=True, help='gauge pressure [Pa]')
+    pub.add_argument('--length', type=float, required=True, help='length [m]')
+    pub.add_argument('--rate', type=float, default=10.0, help='messages per second')
+    pub.add_argument('--count', type=int, default=1, help='how many times')
+    ramp = commands.add_parser('ramp', help='publish a ramp of pressures at one length')
+    ramp.add_argument('--from', dest='start', type=float, required=True, help='[Pa] gauge')
+    ramp.add_argument('--to', dest='stop', type=float, required=True, help='[Pa] gauge')
+    ramp.add_argument('--length', type=float, required=True, help='length [m]')
+    ramp.add_argument('--steps', type=int, default=11)
+    ramp.add_argument('--rate', type=float, default=10.0, help='steps per second')
+    predict = commands.add_parser('predict', help='call predict_force')
+    predict.add_argument('--pressure', type=float, required=True, help='gauge [Pa]')
+    predict.add_argument('--length', type=float, default=0.0,
+                         help='length [m]; 0: the latest measured one')
+    inverse = commands.add_parser('inverse', help='call inverse_pressure')
+    inverse.add_argument('--force', type=float, required=True, help='target force [N]')
+    inverse.add_argument('--length', type=float, default=0.0,
+                         help='length [m]; 0: the latest measured one')
+    target = commands.add_parser('target', help='send one force_target, print the command')
+    target.add_argument('--force', type=float, required=True, help='target force [N]')
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run one client command against the node; exit 1 when it cannot be reached."""
+    args = _parser().parse_args(argv)
+    rclpy.init()
+    client = Client(args.namespace)
+    try:
+        if args.command == 'echo':
+            _echo(client, args)
+        elif args.command == 'pub':
+            _publish(client, args, [args.pressure] * args.count)
+        elif args.command == 'ramp':
+            steps = max(args.steps, 2)
+            _publish(client, args, [args.start + (args.stop - args.start) * i / (steps - 1)
+                                    for i in range(steps)])
+        elif args.command == 'predict':
+            _print(_message_dict(client.call(PredictForce, 'predict_force',
+                                             PredictForce.Request(pressure=args.pressure,
+                                                                  length=args.length))))
+        elif args.command == 'inverse':
+            _print(_message_dict(client.call(InversePressure, 'inverse_pressure',
+                                             InversePressure.Request(force=args.force,
+                                                                     length=args.length))))
+        else:
+            _target(client, args)
+    except KeyboardInterrupt:
+        pass
+    except TimeoutError as error:
+        client.get_logger().error(str(error))
+        return 1
+    finally:
+        client.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

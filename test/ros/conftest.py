@@ -1,0 +1,41 @@
+"""Fixtures of the ROS tests: the node as its own process, and a probe node to talk to it.
+
+Each test run gets its own ROS_DOMAIN_ID and keeps discovery on this machine, so that
+parallel or leftover processes do not cross-talk. Waits are on events (a message, a
+matched subscription, a service), bounded by generous timeouts, never on sleeps.
+"""
+
+import os
+
+import pytest
+
+# before rclpy is imported anywhere: this process and the node share the domain
+os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import rclpy  # noqa: E402
+
+from rostest_support import NodeProcess, Probe  # noqa: E402
+
+
+@pytest.fixture(scope='session')
+def ros_context():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+@pytest.fixture(scope='module')
+def muscle_node(ros_context):
+    """The node in namespace /muscle, shared by a module's tests; must exit cleanly."""
+    node = NodeProcess('/muscle')
+    yield node
+    code, output = node.stop()
+    assert code == 0, f'muscle_node exited with {code}:\n{output}'
+
+
+@pytest.fixture
+def probe(ros_context):
+    node = Probe()
+    yield node
+    node.destroy_node()

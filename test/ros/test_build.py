@@ -1,0 +1,80 @@
+"""The ROS package configures, builds and installs from a clean tree, with CMake and colcon."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sfm_core import Status
+from sfm_muscle.msg import MuscleState
+
+ROOT = Path(__file__).resolve().parents[2]
+VENV = Path(sys.prefix)
+
+
+def clean_tree(destination: Path) -> Path:
+    """The committed and the new, not ignored, files of the repository (no build output)."""
+    listed = subprocess.run(['git', 'ls-files', '--cached', '--others', '--exclude-standard'],
+                            cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    for name in listed.splitlines():
+        source = ROOT / name
+        if source.is_file():
+            target = destination / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target)
+    return destination
+
+
+def run(command, cwd):
+    # the environment is the underlay, as `source /opt/ros/jazzy/setup.bash` makes it
+    environment = dict(os.environ, PATH=f'{VENV / "bin"}:{os.environ["PATH"]}',
+                       AMENT_PREFIX_PATH=str(VENV))
+    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, env=environment)
+    assert result.returncode == 0, f'{command} failed:\n{result.stdout}\n{result.stderr}'
+    return result
+
+
+def installed_files(prefix: Path):
+    return {
+        'executable': prefix / 'lib' / 'sfm_muscle' / 'muscle_node',
+        'config': prefix / 'share' / 'sfm_muscle' / 'config' / 'prototype.yaml',
+        'launch': prefix / 'share' / 'sfm_muscle' / 'launch' / 'muscle.launch.py',
+        'package.xml': prefix / 'share' / 'sfm_muscle' / 'package.xml',
+        'ament index': prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
+        / 'sfm_muscle',
+        'interface': prefix / 'share' / 'sfm_muscle' / 'srv' / 'InversePressure.srv',
+    }
+
+
+def test_cmake_configures_builds_and_installs(tmp_path):
+    source = clean_tree(tmp_path / 'src')
+    prefix = tmp_path / 'install'
+    run(['cmake', '-S', str(source), '-B', str(tmp_path / 'build'), '-Wno-dev',
+         f'-DCMAKE_PREFIX_PATH={VENV}', f'-DCMAKE_INSTALL_PREFIX={prefix}',
+         f'-DPython3_EXECUTABLE={sys.executable}', '-DBUILD_TESTING=OFF'], tmp_path)
+    run(['cmake', '--build', str(tmp_path / 'build'), '-j2'], tmp_path)
+    run(['cmake', '--install', str(tmp_path / 'build')], tmp_path)
+    for what, path in installed_files(prefix).items():
+        assert path.exists(), f'{what} not installed at {path}'
+    site = next(prefix.glob('lib/python3*/site-packages'))
+    for package in ('sfm_core', 'sfm_ros', 'sfm_muscle'):
+        assert (site / package / '__init__.py').exists(), package
+
+
+@pytest.mark.skipif(shutil.which('colcon', path=str(VENV / 'bin')) is None,
+                    reason='colcon is not installed in this environment')
+def test_colcon_builds_the_workspace(tmp_path):
+    workspace = tmp_path / 'ws'
+    clean_tree(workspace / 'src' / 'sfm_muscle')
+    run(['colcon', 'build', '--cmake-args', '-Wno-dev', f'-DPython3_EXECUTABLE={sys.executable}',
+         '-DBUILD_TESTING=OFF', f'-DCMAKE_PREFIX_PATH={VENV}'], workspace)
+    for what, path in installed_files(workspace / 'install' / 'sfm_muscle').items():
+        assert path.exists(), f'{what} not installed by colcon at {path}'
+
+
+def test_message_status_codes_are_the_cores():
+    for status in Status:
+        assert getattr(MuscleState, status.name) == int(status)

@@ -1,0 +1,290 @@
+"""The node's wiring, driven from rclpy as users drive it (the numbers are the core's)."""
+
+import math
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from sfm_core import Status, load_parameters, solve_force, solve_pressure
+from sfm_muscle.msg import MuscleState
+from sfm_muscle.srv import InversePressure, PredictForce
+
+from rostest_support import NodeProcess
+
+AMBIENT = 101325.0
+NS = '/muscle'
+BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.fixture(scope='module')
+def muscle():
+    return load_parameters()
+
+
+class Inputs:
+    """Publishers of pressure and length, and the node's outputs gathered."""
+
+    def __init__(self, probe, namespace=NS, pressure_qos=RELIABLE, reference='absolute'):
+        self.probe, self.reference = probe, reference
+        self.pressure = probe.connected(
+            probe.create_publisher(FluidPressure, f'{namespace}/pressure', pressure_qos),
+            'the node to subscribe to pressure')
+        self.length = probe.connected(
+            probe.create_publisher(Float64, f'{namespace}/length', RELIABLE),
+            'the node to subscribe to length')
+        self.forces = probe.collect(Float64, f'{namespace}/force')
+        self.states = probe.collect(MuscleState, f'{namespace}/state')
+        probe.wait_for(lambda: probe.count_publishers(f'{namespace}/state') > 0,
+                       'the node to publish state')
+
+    def send(self, gauge, length):
+        """Publish a length and a gauge pressure; return the new state they produce."""
+        return self._send(gauge, length)
+
+    def send_pressure(self, gauge):
+        """Publish only a pressure (the length stays); return the new state."""
+        return self._send(gauge, None)
+
+    def send_length(self, length):
+        """Publish only a length (the pressure stays); return the new state."""
+        return self._send(None, length)
+
+    def _send(self, gauge, length):
+        first = len(self.states)
+        reading = None if gauge is None else (
+            gauge + AMBIENT if self.reference == 'absolute' else gauge)
+
+        def publish():
+            if length is not None:
+                self.length.publish(Float64(data=length))
+            if reading is not None:
+                self.pressure.publish(FluidPressure(fluid_pressure=reading))
+
+        def arrived():
+            return len(self.states) > first and all((
+                length is None or _same(self.states[-1].length, length),
+                gauge is None or _same(self.states[-1].pressure, gauge)))
+
+        self.probe.wait_for(arrived, f'a state of p = {gauge} Pa, l = {length} m',
+                            again=publish)
+        return self.states[-1]
+
+
+def _same(a, b):
+    return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-12, abs=1e-9)
+
+
+def test_force_is_the_cores_for_the_same_inputs(muscle_node, probe, muscle):
+    inputs = Inputs(probe)
+    for gauge, length in [(3e5, 0.095), (1e5, 0.1), (4e5, 0.09), (2e5, 0.08)]:
+        state = inputs.send(gauge, length)
+        expected = solve_force(muscle, gauge, length)
+        probe.wait_for(lambda: inputs.forces and inputs.forces[-1].data == expected.force,
+                       f'force {expected.force} N on the force topic')
+        assert state.force == expected.force and state.status == int(expected.status)
+        assert state.status_label == expected.status.label
+        assert state.max_strain == expected.max_strain
+
+
+def test_no_pull_publishes_zero_force(muscle_node, probe, muscle):
+    inputs = Inputs(probe)
+    state = inputs.send(0.05e5, 0.095)
+    probe.wait_for(lambda: inputs.forces and inputs.forces[-1].data == 0.0,
+                   '0 N on the force topic')
+    assert solve_force(muscle, 0.05e5, 0.095).status is Status.SLACK
+    assert state.status == MuscleState.SLACK
+
+
+def test_best_effort_and_reliable_pressure_publishers_both_accepted(muscle_node, probe,
+                                                                    muscle):
+    for qos in (BEST_EFFORT, RELIABLE):
+        inputs = Inputs(probe, pressure_qos=qos)
+        state = inputs.send(2.5e5, 0.095)
+        assert state.force == solve_force(muscle, 2.5e5, 0.095).force
+
+
+@pytest.mark.parametrize('gauge, length', [
+    (math.nan, None), (math.inf, None), (-5e3, None),           # -5 kPa: below ambient
+    (None, -0.1), (None, math.nan), (None, 0.0),
+])
+def test_bad_inputs_publish_no_force_and_a_non_ok_state(muscle_node, probe, gauge, length):
+    inputs = Inputs(probe)
+    good = inputs.send(2e5, 0.095)
+    probe.wait_for(lambda: inputs.forces and inputs.forces[-1].data == good.force,
+                   'the force of a good input')
+    probe.settle()                    # the forces of the good input's two updates
+    count = len(inputs.forces)
+    state = inputs.send_pressure(gauge) if length is None else inputs.send_length(length)
+    assert state.status == MuscleState.INVALID_INPUT
+    assert state.status_label == 'invalid_input' and math.isnan(state.force)
+    probe.settle()
+    assert len(inputs.forces) == count
+    # and the node keeps serving
+    again = inputs.send(2e5, 0.095)
+    assert again.force == good.force and muscle_node.alive()
+
+
+def test_no_equilibrium_publishes_no_force(probe, ros_context, muscle):
+    weak = muscle.replace(fibre_area=1e-12)     # fibres that cannot hold 5 bar
+    assert solve_force(weak, 5e5, 0.1).status is Status.NO_EQUILIBRIUM
+    node = NodeProcess('/weak', '-p', 'fibre_area:=1e-12')
+    try:
+        inputs = Inputs(probe, namespace='/weak')
+        state = inputs.send(5e5, 0.1)
+        assert state.status == MuscleState.NO_EQUILIBRIUM and math.isnan(state.force)
+        probe.settle()
+        assert not inputs.forces
+        response = probe.call(PredictForce, '/weak/predict_force',
+                              PredictForce.Request(pressure=5e5, length=0.1))
+        assert not response.success and 'no_equilibrium' in response.message
+        assert node.alive()
+    finally:
+        code, output = node.stop()
+    assert code == 0, output
+
+
+def test_inverse_service_round_trip(muscle_node, probe, muscle):
+    response = probe.call(InversePressure, f'{NS}/inverse_pressure',
+                          InversePressure.Request(force=150.0, length=0.095))
+    assert response.success, response.message
+    expected = solve_pressure(muscle, 150.0, 0.095)
+    assert response.pressure == expected.pressure
+    assert response.state.force == pytest.approx(150.0, rel=1e-12)
+    forward = probe.call(PredictForce, f'{NS}/predict_force',
+                         PredictForce.Request(pressure=response.pressure, length=0.095))
+    assert forward.success and forward.force == pytest.approx(150.0, rel=1e-12)
+
+
+def test_inverse_uses_the_latest_length_when_none_is_given(muscle_node, probe, muscle):
+    Inputs(probe).send(2e5, 0.092)
+    for length in (0.0, math.nan):
+        response = probe.call(InversePressure, f'{NS}/inverse_pressure',
+                              InversePressure.Request(force=300.0, length=length))
+        assert response.success
+        assert response.pressure == solve_pressure(muscle, 300.0, 0.092).pressure
+
+
+@pytest.mark.parametrize('force, length, fragment', [
+    (1e6, 0.095, 'unreachable'),
+    (-1.0, 0.095, 'must be finite and >= 0'),
+    (math.nan, 0.095, 'must be finite'),
+    (100.0, -0.2, 'length'),
+])
+def test_inverse_service_refuses_with_a_reason(muscle_node, probe, force, length, fragment):
+    response = probe.call(InversePressure, f'{NS}/inverse_pressure',
+                          InversePressure.Request(force=force, length=length))
+    assert not response.success and fragment in response.message
+    assert math.isnan(response.pressure)
+    assert muscle_node.alive()
+
+
+def test_feed_forward_stream(muscle_node, probe, muscle):
+    Inputs(probe).send(2e5, 0.095)
+    targets = probe.connected(
+        probe.create_publisher(Float64, f'{NS}/force_target', RELIABLE),
+        'the node to subscribe to force_target')
+    commands = probe.collect(FluidPressure, f'{NS}/pressure_command')
+    for target in (50.0, 150.0, 1200.0):
+        count = len(commands)
+        probe.wait_for(lambda: len(commands) > count, 'a pressure command',
+                       again=lambda: targets.publish(Float64(data=target)))
+        gauge = commands[-1].fluid_pressure - AMBIENT     # same reference as the input
+        assert solve_force(muscle, gauge, 0.095).force == pytest.approx(target, rel=1e-9)
+    count = len(commands)
+    targets.publish(Float64(data=1e7))                    # unreachable: no command
+    targets.publish(Float64(data=-3.0))                   # invalid: no command
+    probe.settle()
+    assert len(commands) == count
+
+
+def _parameter(name, value):
+    if isinstance(value, int):
+        return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                         integer_value=value))
+    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                     double_value=value))
+
+
+def test_parameters_are_validated_as_a_whole(muscle_node, probe, muscle):
+    service = f'{NS}/muscle_node/set_parameters'
+    inputs = Inputs(probe)
+    before = inputs.send(3e5, 0.095).force
+    # rejected by the descriptor's range, and by the core's cross-field rule
+    for name, value, fragment in [('fibre_count', 1, ''),
+                                  ('end_cap_radius', 0.005, 'smaller than')]:
+        result = probe.call(SetParameters, service, SetParameters.Request(
+            parameters=[_parameter(name, value)])).results[0]
+        assert not result.successful and fragment in result.reason
+    assert inputs.send(3e5, 0.095).force == before
+    # an atomic set with one bad value changes nothing
+    result = probe.call(SetParametersAtomically, f'{NS}/muscle_node/set_parameters_atomically',
+                        SetParametersAtomically.Request(parameters=[
+                            _parameter('fibre_count', 16),
+                            _parameter('chamber_radius', 0.008)])).result
+    assert not result.successful and 'chamber_radius' in result.reason
+    assert inputs.send(3e5, 0.095).force == before
+    # accepted: the model changes, as the core says it should
+    result = probe.call(SetParameters, service, SetParameters.Request(
+        parameters=[_parameter('fibre_count', 16)])).results[0]
+    assert result.successful
+    assert inputs.send(3e5, 0.095).force == solve_force(
+        muscle.replace(fibre_count=16), 3e5, 0.095).force
+    probe.call(SetParameters, service, SetParameters.Request(
+        parameters=[_parameter('fibre_count', muscle.fibre_count)]))
+    assert inputs.send(3e5, 0.095).force == before
+
+
+def test_diagnostics_report_ok_then_error(muscle_node, probe):
+    inputs = Inputs(probe)
+    diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+
+    def latest_level(level):
+        return lambda: any(s.level == level and s.name.startswith(NS) for a in diagnostics[-1:]
+                           for s in a.status)
+
+    inputs.send(2e5, 0.095)
+    probe.wait_for(latest_level(DiagnosticStatus.OK), 'an OK diagnostic')
+    inputs.send(math.nan, 0.095)
+    probe.wait_for(latest_level(DiagnosticStatus.ERROR), 'an ERROR diagnostic')
+    inputs.send(2e5, 0.07)        # strain above the limit
+    probe.wait_for(latest_level(DiagnosticStatus.WARN), 'a WARN diagnostic')
+
+
+def test_namespace_places_the_node(probe, ros_context):
+    node = NodeProcess('/left_arm/biceps', '-p', 'pressure_reference:=gauge')
+    try:
+        inputs = Inputs(probe, namespace='/left_arm/biceps', reference='gauge')
+        state = inputs.send(3e5, 0.095)
+        assert state.force == solve_force(load_parameters(), 3e5, 0.095).force
+    finally:
+        code, output = node.stop()
+    assert code == 0, output
+
+
+def test_stale_inputs_warn(probe, ros_context):
+    node = NodeProcess('/stale', '-p', 'input_timeout:=0.2')
+    try:
+        inputs = Inputs(probe, namespace='/stale')
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        inputs.send(2e5, 0.095)
+        probe.wait_for(lambda: any(
+            s.name.startswith('/stale') and s.level == DiagnosticStatus.WARN
+            and 'stale' in s.message for a in diagnostics for s in a.status),
+            'a stale-input warning')
+    finally:
+        code, output = node.stop()
+    assert code == 0, output
+
+
+def test_invalid_parameter_file_exits_with_a_message(ros_context, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('muscle_node:\n  ros__parameters:\n    end_cap_radius: 0.001\n')
+    node = NodeProcess('/bad', '--params-file', str(bad))
+    output, _ = node.process.communicate(timeout=30)
+    assert node.process.returncode == 2 and 'end_cap_radius' in output
