@@ -16,6 +16,7 @@ the reason. Messages in, one core call, messages out: the model is sfm_core's.
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 from typing import NamedTuple
@@ -224,14 +225,15 @@ class MuscleNode(Node):
             self._state_pub.publish(self._last_state)
             return
         record = solve_force(self._muscle, self._pressure.value, self._length.value)
-        self._last_state = conversions.state_message(record, stamp)
-        self._state_pub.publish(self._last_state)
         force = conversions.published_force(record)
         if force is None:
             self._warn(f'{record.status.label}: {record.status.meaning} '
                        f'(p = {record.pressure:g} Pa, l = {record.length:g} m)')
-            return
-        self._force_pub.publish(Float64(data=force))
+        else:
+            # the force first: it is what a control loop waits for
+            self._force_pub.publish(Float64(data=force))
+        self._last_state = conversions.state_message(record, stamp)
+        self._state_pub.publish(self._last_state)
 
     def _on_force_target(self, message: Float64) -> None:
         record, error = self._solve_inverse(message.data, math.nan)
@@ -326,6 +328,9 @@ def main(args=None) -> int:
     node = None
     try:
         node = MuscleNode(parameter_overrides=parameter_file_overrides(argv))
+        # what start-up allocated never dies: keep it out of the collector's passes,
+        # which otherwise show in the latency tail of a 1 kHz stream
+        gc.freeze()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

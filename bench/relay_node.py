@@ -1,0 +1,52 @@
+"""The baseline of the node benchmark: a bare rclpy relay with the muscle node's topics.
+
+It subscribes to ``pressure`` and ``force_target`` with the muscle node's QoS and
+republishes each message at once on ``force`` and ``pressure_command``, doing nothing
+else: the floor any Python ROS node on this machine sits on.
+"""
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from sfm_ros.muscle_node import OUTPUT_QOS, SENSOR_QOS
+
+
+class Relay(Node):
+    """Subscribe, republish, nothing else."""
+
+    def __init__(self):
+        super().__init__('relay_node')
+        self._force = self.create_publisher(Float64, 'force', OUTPUT_QOS)
+        self._command = self.create_publisher(FluidPressure, 'pressure_command', OUTPUT_QOS)
+        self.create_subscription(FluidPressure, 'pressure', self._on_pressure, SENSOR_QOS)
+        self.create_subscription(Float64, 'length', lambda message: None, SENSOR_QOS)
+        self.create_subscription(Float64, 'force_target', self._on_target, SENSOR_QOS)
+
+    def _on_pressure(self, message):
+        self._force.publish(Float64(data=message.fluid_pressure))
+
+    def _on_target(self, message):
+        self._command.publish(FluidPressure(fluid_pressure=message.data))
+
+
+def main():
+    """Run the relay until interrupted."""
+    rclpy.init()
+    node = Relay()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
