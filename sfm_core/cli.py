@@ -3,22 +3,35 @@
     sfm force    --pressure P --length L       force from pressure and length
     sfm pressure --force F --length L          pressure for a target force
     sfm length   --pressure P --force F        equilibrium length under a load
-    sfm characteristic                         force table, 1-4 bar x 0-10 % contraction
+    sfm characteristic [--vs pressure]         force vs contraction (Fig. 4) or pressure (7)
+    sfm sweep length|radius                    force and strain vs l0 or ri = r0 (Figs. 8-11)
+    sfm optimise --force F --contraction C --pressure P    the smallest muscle that does it
+    sfm fit DATA.csv [--out FILE.yaml]         calibrate E*s and Ef*Af on measurements
+    sfm mckibben                               beside a McKibben muscle of the same radius
+    sfm figures --out DIR                      the paper's Figs. 4 and 7-11 as PNG files
 
 Each takes ``--params FILE`` (default: the prototype), ``--set name=value`` overrides
-and ``--json``. SI units in and out. Bad input: exit code 2 and a one-line message.
+and ``--json``; the tables also ``--csv`` and ``--plot FILE.png``. SI units in and out.
+Bad input: exit code 2 and a one-line message.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import logging
 import math
 import sys
-from typing import Sequence
+from pathlib import Path
+from typing import NamedTuple, Sequence
 
-from .params import PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, load_parameters
+import numpy as np
+
+from . import design
+from .mckibben import mckibben_force
+from .params import (PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_parameters,
+                     load_parameters)
 from .results import Equilibrium, Status
 from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_length, solve_pressure
 
@@ -78,8 +91,51 @@ def _parser() -> argparse.ArgumentParser:
     length.add_argument('--pressure', type=float, required=True, help='gauge pressure [Pa]')
     length.add_argument('--force', type=float, required=True,
                         help='load [N]; 0 gives the free contraction (stroke)')
-    commands.add_parser('characteristic', parents=[common],
-                        help='force table for 1-4 bar and 0-10 %% contraction')
+    output = argparse.ArgumentParser(add_help=False)
+    output.add_argument('--csv', action='store_true', help='print CSV instead of a table')
+    output.add_argument('--plot', metavar='FILE.png',
+                        help='also draw the figure (needs pip install ".[plot]")')
+    grid = argparse.ArgumentParser(add_help=False)
+    grid.add_argument('--pressures', type=_floats, default=[1e5, 2e5, 3e5, 4e5],
+                      help='gauge pressures [Pa]: "a,b,c" or "start:stop:count"')
+    grid.add_argument('--contractions', type=_floats,
+                      default=[0.0, 0.025, 0.05, 0.075, 0.10],
+                      help='contraction ratios [1]: "a,b,c" or "start:stop:count"')
+    characteristic = commands.add_parser(
+        'characteristic', parents=[common, output, grid],
+        help='force vs contraction (Fig. 4) or vs pressure (Fig. 7), with thresholds')
+    characteristic.add_argument('--vs', choices=('contraction', 'pressure'),
+                                default='contraction', help='the x axis')
+    sweep = commands.add_parser('sweep', parents=[common, output, grid],
+                                help='force and max strain vs l0 or ri = r0 (Figs. 8-11)')
+    sweep.add_argument('parameter', choices=('length', 'radius'))
+    sweep.add_argument('--values', type=_floats, required=True,
+                       help='initial lengths or radii [m]: "start:stop:count" or a list')
+    optimise = commands.add_parser('optimise', parents=[common, output],
+                                   help='the smallest l0 and ri = r0 meeting a target force')
+    optimise.add_argument('--force', type=float, required=True, help='target force [N]')
+    optimise.add_argument('--contraction', type=float, required=True, help='[1]')
+    optimise.add_argument('--pressure', type=float, required=True, help='gauge [Pa]')
+    optimise.add_argument('--length-bounds', type=float, nargs=2, default=[0.02, 0.5],
+                          metavar=('MIN', 'MAX'), help='initial length bounds [m]')
+    optimise.add_argument('--radius-bounds', type=float, nargs=2, default=[0.002, 0.05],
+                          metavar=('MIN', 'MAX'), help='radius bounds [m]')
+    optimise.add_argument('--out', metavar='FILE.yaml', help='write the design')
+    fit = commands.add_parser('fit', parents=[common, output],
+                              help='calibrate E*s and Ef*Af on measured forces (CSV)')
+    fit.add_argument('data', help='CSV with columns pressure [Pa], force [N] and length '
+                                  '[m] or contraction [1]')
+    fit.add_argument('--out', metavar='FILE.yaml',
+                     help='write the calibrated parameters (the node loads it as is)')
+    mckibben = commands.add_parser('mckibben', parents=[common, output, grid],
+                                   help='beside a McKibben muscle of the same radius')
+    mckibben.add_argument('--braid-angle', type=float, default=25.0,
+                          help='initial braid angle [deg]')
+    mckibben.add_argument('--correction', type=float, default=1.0,
+                          help="Tondu-Lopez correction factor k (1: Chou-Hannaford)")
+    figures = commands.add_parser('figures', parents=[common],
+                                  help="the paper's Figs. 4 and 7-11 as PNG files")
+    figures.add_argument('--out', required=True, metavar='DIR')
     return parser
 
 
@@ -120,30 +176,185 @@ def _print_record(record: Equilibrium, as_json: bool) -> None:
             print(f'{name:>17}  {value:.10g} {FIELD_UNITS[name]}')
 
 
-def _characteristic(params: MuscleParameters, as_json: bool) -> None:
-    import numpy as np
-    pressures = np.array([1e5, 2e5, 3e5, 4e5])
-    contractions = np.array([0.0, 0.025, 0.05, 0.075, 0.10])
-    lengths = params.initial_length * (1.0 - contractions)
-    record = solve_force(params, pressures[:, None], lengths[None, :])
-    if as_json:
-        print(json.dumps({
-            'pressure': pressures.tolist(), 'contraction': contractions.tolist(),
-            'force': [[_json_value(float(v)) for v in row] for row in record.force],
-            'status': [[Status(int(s)).label for s in row] for row in record.status]}))
+class Table(NamedTuple):
+    """Rows of numbers with named columns (units in the names), for every output mode."""
+
+    title: str
+    columns: list[str]
+    rows: list[list]
+    extra: dict
+
+
+def _emit(table: Table, args) -> None:
+    if args.json:
+        print(json.dumps({'title': table.title, 'columns': table.columns,
+                          'rows': [[_json_value(v) for v in row] for row in table.rows],
+                          **table.extra}))
         return
-    print('Pulling force F [N] of the muscle (gauge pressure by rows, contraction by '
-          'columns)')
-    print(f'{"p [bar]":>8}' + ''.join(f'{c * 100:>10.1f} %' for c in contractions))
-    for p, forces, statuses in zip(pressures, record.force, record.status):
-        cells = ''.join(f'{f:>12.1f}' if Status(int(s)).pulls else f'{Status(int(s)).label:>12}'
-                        for f, s in zip(forces, statuses))
-        print(f'{p / 1e5:>8.1f}' + cells)
+    if args.csv:
+        writer = csv.writer(sys.stdout, lineterminator='\n')
+        writer.writerow(table.columns)
+        writer.writerows([['' if isinstance(v, float) and not math.isfinite(v) else v
+                           for v in row] for row in table.rows])
+        return
+    print(table.title)
+    widths = [max(len(c), 12) for c in table.columns]
+    print('  '.join(f'{c:>{w}}' for c, w in zip(table.columns, widths)))
+    for row in table.rows:
+        print('  '.join(f'{_cell(v):>{w}}' for v, w in zip(row, widths)))
+    for key, value in table.extra.items():
+        print(f'{key}: {value}')
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return '-' if not math.isfinite(value) else f'{value:.6g}'
+    return str(value)
+
+
+def _floats(text: str) -> list[float]:
+    """A list of numbers: '1e5,2e5,3e5' or a range 'start:stop:count'."""
+    try:
+        if ':' in text:
+            start, stop, count = text.split(':')
+            return list(np.linspace(float(start), float(stop), int(count)))
+        return [float(v) for v in text.split(',') if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f'{text!r}: expected numbers "a,b,c" or a range "start:stop:count"') from None
+
+
+def _progress(done: int, total: int) -> None:
+    """Progress of a long sweep on stderr: a counter on a terminal, else every 10 %."""
+    if sys.stderr.isatty():
+        print(f'\r  {done}/{total}', end='\n' if done == total else '', file=sys.stderr,
+              flush=True)
+    elif done == total or done % max(total // 10, 1) == 0:
+        logger.info('%d/%d', done, total)
+
+
+def _characteristic(params, args) -> Table:
+    result = design.characteristic(params, args.pressures, args.contractions)
+    if args.plot:
+        from . import plot
+        draw = plot.plot_force_vs_pressure if args.vs == 'pressure' \
+            else plot.plot_force_vs_contraction
+        logger.info('wrote %s', draw(result, args.plot))
+    if args.vs == 'pressure':
+        columns = ['pressure [Pa]'] + [f'F at {100 * c:g} % [N]' for c in result.contraction]
+        rows = [[p, *forces] for p, forces in zip(result.pressure, result.force.tolist())]
+    else:
+        columns = ['contraction [1]'] + [f'F at {p / 1e5:g} bar [N]' for p in result.pressure]
+        rows = [[c, *forces] for c, forces in zip(result.contraction, result.force.T.tolist())]
+    return Table('Pulling force F [N] (- : no equilibrium)', columns, rows, {
+        'threshold pressure [Pa] per contraction': dict(zip(
+            [f'{c:g}' for c in result.contraction],
+            [_json_value(float(p)) for p in result.threshold_pressure]))})
+
+
+def _sweep(params, args) -> Table:
+    parameter = 'initial_length' if args.parameter == 'length' else 'radius'
+    result = design.sweep(params, parameter, args.values, args.pressures, args.contractions,
+                          progress=_progress)
+    if args.plot:
+        from . import plot
+        logger.info('wrote %s', plot.plot_sweep(result, args.plot))
+    name = 'initial_length [m]' if parameter == 'initial_length' else 'radius [m]'
+    columns = [name]
+    for p in result.pressure:
+        for c in result.contraction:
+            columns += [f'F {p / 1e5:g} bar {100 * c:g} % [N]',
+                        f'strain {p / 1e5:g} bar {100 * c:g} % [1]']
+    rows = []
+    for index, value in enumerate(result.values):
+        row = [float(value)]
+        for i in range(result.pressure.size):
+            for j in range(result.contraction.size):
+                row += [float(result.force[index, i, j]), float(result.max_strain[index, i, j])]
+        rows.append(row)
+    return Table(f'Force and maximum hoop strain vs {name} (strain limit '
+                 f'{result.strain_limit:g})', columns, rows,
+                 {'strain_limit': result.strain_limit})
+
+
+def _optimise(params, args) -> Table:
+    result = design.optimise(params, args.force, args.contraction, args.pressure,
+                             tuple(args.length_bounds), tuple(args.radius_bounds),
+                             progress=_progress)
+    rows = [[name, value] for name, value in (
+        ('feasible', result.feasible), ('initial_length [m]', result.initial_length),
+        ('radius [m]', result.radius), ('force [N]', result.force),
+        ('force_margin [1]', result.force_margin), ('max_strain [1]', result.max_strain),
+        ('strain_margin [1]', result.strain_margin))]
+    if args.out:
+        Path(args.out).write_text(dump_parameters(
+            result.params, header=f'sfm optimise: {result.message}'))
+    return Table(result.message, ['quantity', 'value'], rows, {'message': result.message})
+
+
+def _fit(params, args) -> Table:
+    data = design.read_measurements(args.data, params.initial_length)
+    result = design.calibrate(params, data)
+    if args.out:
+        Path(args.out).write_text(dump_parameters(result.params, header=(
+            f'calibrated by sfm fit on {args.data}: E*s = {result.rubber_stiffness:.6g} '
+            f'+- {result.rubber_stiffness_std:.3g} N/m, Ef*Af = {result.fibre_stiffness:.6g} '
+            f'+- {result.fibre_stiffness_std:.3g} N, rms residual {result.rms:.4g} N')))
+    rows = [['E*s [N/m]', result.rubber_stiffness, result.rubber_stiffness_std],
+            ['Ef*Af [N]', result.fibre_stiffness, result.fibre_stiffness_std],
+            ['rubber_youngs_modulus [Pa]', result.params.rubber_youngs_modulus, math.nan],
+            ['fibre_area [m^2]', result.params.fibre_area, math.nan],
+            ['rms residual [N]', result.rms, math.nan]]
+    return Table(f'Calibration on {data.force.size} rows (geometry, s and Ef as given)',
+                 ['quantity', 'value', 'standard error'], rows,
+                 {'residuals [N]': [float(r) for r in result.residuals]})
+
+
+def _mckibben(params, args) -> Table:
+    angle = math.radians(args.braid_angle)
+    result = design.characteristic(params, args.pressures, args.contractions)
+    if args.plot:
+        from . import plot
+        logger.info('wrote %s', plot.plot_mckibben(params, args.pressures, args.contractions,
+                                                   args.plot, angle, args.correction))
+    columns = ['contraction [1]']
+    for p in result.pressure:
+        columns += [f'straight {p / 1e5:g} bar [N]', f'McKibben {p / 1e5:g} bar [N]']
+    rows = []
+    for j, c in enumerate(result.contraction):
+        row = [float(c)]
+        for i, p in enumerate(result.pressure):
+            row += [float(result.force[i, j]), float(mckibben_force(
+                p, c, params.end_cap_radius, angle, args.correction))]
+        rows.append(row)
+    return Table(f'Straight fibres vs McKibben (Chou-Hannaford, braid {args.braid_angle:g} '
+                 f'deg, k = {args.correction:g}, radius {params.end_cap_radius:g} m)',
+                 columns, rows, {})
+
+
+def _figures(params, args) -> Table:
+    from . import plot
+    written = plot.paper_figures(params, args.out,
+                                 progress=lambda name: logger.info('drawing %s', name))
+    return Table('Figures written', ['file'], [[str(p)] for p in written], {})
+
+
+DESIGN_COMMANDS = {'characteristic': _characteristic, 'sweep': _sweep, 'optimise': _optimise,
+                   'fit': _fit, 'mckibben': _mckibben, 'figures': _figures}
+
+
+def _with_output_defaults(args):
+    """The output options, also on the commands that do not take them."""
+    for name in ('csv', 'plot'):
+        if not hasattr(args, name):
+            setattr(args, name, None)
+    return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 2 bad input)."""
-    logging.basicConfig(level=logging.WARNING, format='sfm: %(message)s')
+    logging.basicConfig(level=logging.WARNING, format='sfm: %(message)s', stream=sys.stderr)
+    logger.setLevel(logging.INFO)
     args = _parser().parse_args(argv)
     try:
         params = _parameters(args)
@@ -158,11 +369,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             _check_inputs(pressure=args.pressure, force=args.force)
             record = solve_length(params, args.pressure, args.force)
         else:
-            _characteristic(params, args.json)
+            _emit(DESIGN_COMMANDS[args.command](params, _with_output_defaults(args)), args)
             return 0
     except (UsageError, ValueError) as error:
         print(f'sfm: error: {error}', file=sys.stderr)
         return 2
+    except BrokenPipeError:          # `sfm ... | head`: the reader has what it wanted
+        sys.stderr.close()
+        return 0
     _print_record(record, args.json)
     return 0
 

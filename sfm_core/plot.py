@@ -1,0 +1,188 @@
+"""Figures of the design tool (optional: ``pip install .[plot]`` brings matplotlib).
+
+Imported only when a figure is asked for; the rest of sfm_core never imports matplotlib.
+Every figure is written to a PNG file with labelled axes (units), a legend and, where it
+matters, the strain limit.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .design import Characteristic, Sweep, characteristic, sweep
+from .mckibben import mckibben_force
+from .params import MuscleParameters
+
+BAR = 1e5
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise ValueError('plots need matplotlib: pip install ".[plot]"') from None
+    matplotlib.use('Agg')              # files only: no display needed, in CI neither
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(figure, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    _pyplot().close(figure)
+    return path
+
+
+def plot_force_vs_contraction(result: Characteristic, path, title='') -> Path:
+    """Fig. 4: pulling force vs contraction ratio, one curve per pressure."""
+    plt = _pyplot()
+    figure, axes = plt.subplots(figsize=(6.4, 4.4))
+    for pressure, force in zip(result.pressure, result.force):
+        axes.plot(100 * result.contraction, np.where(force > 0, force, np.nan),
+                  label=f'p = {pressure / BAR:g} bar')
+    axes.set(xlabel='contraction ratio Δl [%]', ylabel='pulling force F [N]',
+             title=title or 'Pulling force vs contraction ratio')
+    axes.grid(True, alpha=0.3)
+    axes.legend()
+    return _save(figure, path)
+
+
+def plot_force_vs_pressure(result: Characteristic, path, title='') -> Path:
+    """Fig. 7: pulling force vs pressure, one curve per contraction, thresholds marked."""
+    plt = _pyplot()
+    figure, axes = plt.subplots(figsize=(6.4, 4.4))
+    for index, contraction in enumerate(result.contraction):
+        force = result.force[:, index]
+        line, = axes.plot(result.pressure / BAR, np.where(force > 0, force, np.nan),
+                          label=f'Δl = {100 * contraction:g} %')
+        threshold = result.threshold_pressure[index]
+        if np.isfinite(threshold):
+            axes.plot([threshold / BAR], [0.0], 'o', color=line.get_color())
+    axes.set(xlabel='supply pressure p [bar]', ylabel='pulling force F [N]',
+             title=title or 'Pulling force vs pressure (dots: threshold pressures)')
+    axes.grid(True, alpha=0.3)
+    axes.legend()
+    return _save(figure, path)
+
+
+def plot_sweep(result: Sweep, path, title='', strain=True) -> Path:
+    """Figs. 8-11: force (and strain, with its limit) vs initial length or radius."""
+    plt = _pyplot()
+    figure, force_axes = plt.subplots(figsize=(6.4, 4.4))
+    strain_axes = force_axes.twinx() if strain else None
+    x = 1000 * result.values
+    for i, pressure in enumerate(result.pressure):
+        for j, contraction in enumerate(result.contraction):
+            label = f'p = {pressure / BAR:g} bar, Δl = {100 * contraction:g} %'
+            line, = force_axes.plot(x, result.force[:, i, j], label=label)
+            if strain_axes is not None:
+                strain_axes.plot(x, 100 * result.max_strain[:, i, j], '--',
+                                 color=line.get_color())
+    if strain_axes is not None:
+        strain_axes.axhline(100 * result.strain_limit, color='red', linewidth=1,
+                            label=f'strain limit {100 * result.strain_limit:g} %')
+        strain_axes.set_ylabel('maximum hoop strain [%] (dashed)')
+        strain_axes.legend(loc='lower right')
+    name = 'initial length l0' if result.parameter == 'initial_length' \
+        else 'initial radius ri = r0'
+    force_axes.set(xlabel=f'{name} [mm]', ylabel='pulling force F [N]',
+                   title=title or f'Pulling force vs {name}')
+    force_axes.grid(True, alpha=0.3)
+    force_axes.legend(loc='upper left', fontsize='small')
+    return _save(figure, path)
+
+
+def plot_sweep_panels(result: Sweep, path, title='') -> Path:
+    """A sweep with one panel per pressure, each on its own force scale (Fig. 8).
+
+    The low-pressure curve's maximum is what the paper points out; on a shared scale
+    the high-pressure curves would flatten it.
+    """
+    plt = _pyplot()
+    figure, panels = plt.subplots(1, result.pressure.size, figsize=(3.2 * result.pressure.size,
+                                                                    3.6), squeeze=False)
+    x = 1000 * result.values
+    for axes, i in zip(panels[0], range(result.pressure.size)):
+        force = result.force[:, i, 0]
+        axes.plot(x, force)
+        best = int(np.nanargmax(force))
+        axes.plot([x[best]], [force[best]], 'o', label=f'max at {x[best]:.0f} mm')
+        axes.set(xlabel='initial length l0 [mm]', ylabel='pulling force F [N]',
+                 title=f'p = {result.pressure[i] / BAR:g} bar')
+        axes.grid(True, alpha=0.3)
+        axes.legend(fontsize='small')
+    figure.suptitle(title or 'Pulling force vs initial length')
+    return _save(figure, path)
+
+
+def plot_mckibben(params: MuscleParameters, pressures, contractions, path,
+                  braid_angle, correction=1.0) -> Path:
+    """The straight-fibres muscle beside a McKibben muscle of the same radius."""
+    plt = _pyplot()
+    result = characteristic(params, pressures, contractions)
+    figure, axes = plt.subplots(figsize=(6.4, 4.4))
+    for pressure, force in zip(result.pressure, result.force):
+        line, = axes.plot(100 * result.contraction, np.where(force > 0, force, np.nan),
+                          label=f'straight fibres, {pressure / BAR:g} bar')
+        mckibben = mckibben_force(pressure, result.contraction, params.end_cap_radius,
+                                  braid_angle, correction)
+        axes.plot(100 * result.contraction, np.where(mckibben > 0, mckibben, np.nan), ':',
+                  color=line.get_color(), label=f'McKibben, {pressure / BAR:g} bar')
+    axes.set(xlabel='contraction ratio Δl [%]', ylabel='pulling force F [N]',
+             title=f'Straight fibres vs McKibben (r0 = {1000 * params.end_cap_radius:g} mm, '
+                   f'braid {np.degrees(braid_angle):g}°)')
+    axes.grid(True, alpha=0.3)
+    axes.legend(fontsize='small')
+    return _save(figure, path)
+
+
+def paper_figures(params: MuscleParameters, out_dir,
+                  progress: Callable[[str], None] | None = None) -> list[Path]:
+    """The paper's Figs. 4 and 7-11 from the model, as PNG files in ``out_dir``."""
+    out = Path(out_dir)
+    written = []
+
+    def note(name):
+        if progress:
+            progress(name)
+
+    contractions = np.linspace(0.0, 0.2, 81)
+    pressures = np.array([1, 2, 3, 4]) * BAR
+    note('fig4')
+    written.append(plot_force_vs_contraction(
+        characteristic(params, pressures, contractions), out / 'fig4_force_vs_contraction.png',
+        'Fig. 4: pulling force vs contraction ratio'))
+    note('fig7')
+    written.append(plot_force_vs_pressure(
+        characteristic(params, np.linspace(0.0, 5.0, 101) * BAR,
+                       [0.0, 0.025, 0.05, 0.075, 0.10]), out / 'fig7_force_vs_pressure.png',
+        'Fig. 7: pulling force vs pressure at 0-10 % contraction'))
+    round_muscle = params.replace(chamber_radius=0.007, end_cap_radius=0.007)
+    lengths = np.linspace(0.03, 0.30, 55)
+    note('fig8')
+    written.append(plot_sweep_panels(
+        sweep(round_muscle, 'initial_length', lengths, np.array([0.2, 0.5, 1.0, 2.0]) * BAR,
+              [0.0]), out / 'fig8_force_vs_initial_length.png',
+        'Fig. 8: force vs initial length (ri = r0 = 7 mm, 0 %)'))
+    note('fig9')
+    written.append(plot_sweep(
+        sweep(round_muscle, 'initial_length', lengths, [1.0 * BAR], [0.0, 0.05, 0.10]),
+        out / 'fig9_strain_vs_initial_length.png',
+        'Fig. 9: force and strain vs initial length (7 mm, 1 bar)'))
+    radii = np.linspace(0.002, 0.12, 60)
+    note('fig10')
+    written.append(plot_sweep(
+        sweep(params, 'radius', radii, [1.0 * BAR], [0.0, 0.05, 0.10]),
+        out / 'fig10_strain_vs_radius.png',
+        'Fig. 10: force and strain vs initial radius (l0 = 0.1 m, 1 bar)'))
+    note('fig11')
+    written.append(plot_sweep(
+        sweep(params, 'radius', radii, np.array([0.2, 0.5, 1.0, 2.0]) * BAR, [0.0]),
+        out / 'fig11_force_vs_radius.png',
+        'Fig. 11: force vs initial radius (l0 = 0.1 m, 0 %)', strain=False))
+    return written
