@@ -92,14 +92,11 @@ class Coefficients(NamedTuple):
 
 def coefficients(params: MuscleParameters, pressure, length) -> Coefficients:
     """The :class:`Coefficients` of G at gauge pressure [Pa] and length [m]."""
-    l0 = params.initial_length
-    return Coefficients(0.25 * length * params.membrane_pressure,
-                        0.25 * length * pressure,
-                        params.cap_stretch_stiffness,
-                        pressure * params.end_cap_radius,
-                        params.fibre_projection_sum * params.fibre_stiffness / length,
-                        length / l0,
-                        (length - l0) / l0)
+    quarter_k, cap_stretch, r0, fibre_sum, l0 = params.equation_constants
+    # tuple.__new__: a NamedTuple's own __new__ costs twice as much, once per solve
+    return tuple.__new__(Coefficients, (quarter_k * length, 0.25 * length * pressure,
+                                        cap_stretch, pressure * r0, fibre_sum / length,
+                                        length / l0, (length - l0) / l0))
 
 
 def reduced_equation(phi, sin_phi, cos_phi, terms, coeffs: Coefficients):

@@ -208,6 +208,13 @@ class MuscleParameters:
         """
         return self.cap_stretch_stiffness / self.end_cap_radius
 
+    @functools.cached_property
+    def equation_constants(self) -> tuple[float, float, float, float, float]:
+        """(k / 4, K_r, r0, S Ef Af, l0): what the reduced equation needs, in one lookup."""
+        return (0.25 * self.membrane_pressure, self.cap_stretch_stiffness,
+                self.end_cap_radius, self.fibre_projection_sum * self.fibre_stiffness,
+                self.initial_length)
+
     def replace(self, **changes: Any) -> 'MuscleParameters':
         """Return a validated copy with ``changes`` applied (names as in the schema)."""
         unknown = set(changes) - set(SPECS_BY_NAME)

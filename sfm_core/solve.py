@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from .equilibrium import (coefficients, equilibrium_pressure, geometry, reduced_equation,
-                          small_angle_terms_array, small_angle_terms_scalar)
+from .equilibrium import (SMALL_ANGLE, coefficients, equilibrium_pressure, geometry,
+                          reduced_equation, small_angle_terms_array, small_angle_terms_scalar)
 from .params import MuscleParameters
 from .results import Equilibrium, Status, Stiffness
 
@@ -57,6 +57,8 @@ DEFAULT_MAX_PRESSURE = 1.0e6
 
 _NAN = math.nan
 _TOLERANCE2 = 2.0 * _TOLERANCE
+#: Steps below this (relative) count as local for the curvature-based stop.
+_LOCAL_STEP = 1e-6
 # Enum members as module constants: the scalar path compares statuses in its loop.
 _OK, _SLACK = Status.OK, Status.SLACK
 
@@ -102,10 +104,24 @@ def _slack_start_scalar(stretch: float) -> float:
     return _taut_angle_scalar(stretch) * (1.0 - 1e-12)
 
 
+def _converged(step, x, curvature):
+    """True when the Newton step ``step`` from ``x`` leaves an error below the tolerance.
+
+    After a step of size |step| the error is about curvature/2 * step^2 (quadratic
+    convergence, curvature = |f''/f'| estimated from the last two iterates). The
+    estimate is trusted only for steps already below 1e-6 x, where it is local.
+    """
+    size = abs(step)
+    return size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
+                                      and curvature * size * size <= _TOLERANCE2 * x)
+
+
 def _evaluate_scalar(phi, coeffs, sin=math.sin, cos=math.cos):
     sin_phi, cos_phi = sin(phi), cos(phi)
-    return reduced_equation(phi, sin_phi, cos_phi,
-                            small_angle_terms_scalar(phi, sin_phi, cos_phi), coeffs)
+    # small_angle_terms_scalar, with its common branch inlined (this is the hot path)
+    terms = ((sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
+             if phi >= SMALL_ANGLE else small_angle_terms_scalar(phi, sin_phi, cos_phi))
+    return reduced_equation(phi, sin_phi, cos_phi, terms, coeffs)
 
 
 def _lower_end_scalar(coeffs):
@@ -198,9 +214,8 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
         if slope > 0.0:
             step = g / slope
             new = x - step
-            # the error left after this step is about curvature/2 * step^2
-            if bracketed and (curvature * step * step <= _TOLERANCE2 * x
-                              or abs(step) <= _TOLERANCE * x):
+            # a tiny step ends it, bracketed or not: Newton may close in from one side
+            if _converged(step, x, curvature):
                 return (new if lo < new < hi else x), _OK
             if not lo < new < hi:
                 new = 0.5 * (lo + hi) if x > 0.0 else _straight_tube_step(g, coeffs, hi)
@@ -298,21 +313,27 @@ def _inverse_scalar(params, target, length, max_pressure):
         return _record_scalar(params, _NAN, length, _NAN, Status.UNREACHABLE)
     x, hi, cap, bracketed = lo, _UPPER, _UPPER, False
     h, slope = force - target, force_slope
+    curvature = math.inf       # |H''/H'|, estimated from the last two iterates
     for _ in range(MAX_ITERATIONS):
-        newton = x - h / slope if slope > 0.0 else _NAN
-        if bracketed and abs(newton - x) <= 1e-15 * x:
-            x = newton if lo < newton < hi else x
+        step = h / slope if slope > 0.0 else _NAN
+        # a tiny step ends it, bracketed or not: Newton may close in from one side
+        if _converged(step, x, curvature):
+            if lo < x - step < hi:
+                # p at the last Newton step, to first order: the step is below 1e-7 x
+                x, pressure = x - step, pressure - pressure_slope * step
             break
         upper = hi if bracketed else cap
+        newton = x - step
         if lo < newton < upper and (bracketed or cap == _UPPER):
             new = newton
         elif x == 0.0:
             new = min(1e-3, 0.5 * upper)
         else:
             new = 0.5 * (lo + upper)
-        x = new
-        pressure, pressure_slope, force, force_slope = _branch_scalar(x, length, params)
-        h, slope = force - target, force_slope
+        pressure, pressure_slope, force, new_slope = _branch_scalar(new, length, params)
+        if x > 0.0 and new != x and new_slope != 0.0:
+            curvature = abs((new_slope - slope) / ((new - x) * new_slope))
+        x, h, slope = new, force - target, new_slope
         if pressure_slope <= 0.0:
             cap = x            # past the peak pressure: off the physical branch
         elif h > 0.0:
@@ -329,7 +350,6 @@ def _inverse_scalar(params, target, length, max_pressure):
             return _record_scalar(params, _NAN, length, _NAN, Status.UNREACHABLE)
     else:
         return _record_scalar(params, _NAN, length, _NAN, Status.NOT_CONVERGED)
-    pressure = _branch_scalar(x, length, params)[0]
     if pressure > max_pressure:
         return _record_scalar(params, pressure, length, _NAN, Status.UNREACHABLE)
     # The forward solve's own test that this root is the first one at that pressure.
@@ -466,8 +486,9 @@ def _solve_phi_array(coeffs, below_membrane):
         with np.errstate(divide='ignore', invalid='ignore'):
             step = np.where(rising, g / slope, np.nan)
             newton = x - step
-            done = bracketed & rising & ((curvature * step * step <= _TOLERANCE2 * x)
-                                         | (np.abs(step) <= _TOLERANCE * x))
+            size = np.abs(step)
+            done = rising & ((size <= _TOLERANCE * x) | (
+                (size <= _LOCAL_STEP * x) & (curvature * size * size <= _TOLERANCE2 * x)))
         inside = (lo < newton) & (newton < hi)
         result = np.where(inside, newton, x)
         new = np.where(rising & inside, newton, 0.5 * (lo + hi))
@@ -498,7 +519,11 @@ def _solve_phi_array(coeffs, below_membrane):
         moving[scan] = False                   # scanned points start afresh next pass
         moving &= ~done
         index = np.flatnonzero(moving)
-        new_g, new_slope = _evaluate_array(new[index], _take(c, index))
+        # indexing every coefficient costs as much as an evaluation: skip it when all move
+        if index.size == active.size:
+            new_g, new_slope = _evaluate_array(new, c)
+        else:
+            new_g, new_slope = _evaluate_array(new[index], _take(c, index))
         x_old, slope_old = x[index], slope[index]
         dx = new[index] - x_old
         with np.errstate(divide='ignore', invalid='ignore'):
@@ -522,6 +547,8 @@ def _solve_phi_array(coeffs, below_membrane):
         phi[active[converged]] = x[converged]
         status[active[done | converged]] = Status.OK
         keep = ~(done | converged) & (status[active] == Status.NOT_CONVERGED)
+        if keep.all():
+            continue
         active, c, fibre = active[keep], _take(c, keep), fibre[keep]
         x, lo, hi, g, slope, bracketed, curvature, scanned, seen, model_tried = (
             v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned, seen,
@@ -593,11 +620,13 @@ def _inverse_array(params, target, length, max_pressure):
     force = (params.fibre_count * params.fibre_stiffness * (stretch - 1.0)
              - params.inflation_pressure * math.pi * params.end_cap_radius ** 2)
     force_slope = np.zeros(n)
+    start_pressure = np.full(n, params.inflation_pressure)
+    start_pressure_slope = np.zeros(n)
     contracted = np.flatnonzero(valid & (stretch < 1.0))
     if contracted.size:
         lo[contracted] = _taut_angle_array(stretch[contracted])
-        _, _, force[contracted], force_slope[contracted] = _branch_array(
-            lo[contracted], length[contracted], params)
+        (start_pressure[contracted], start_pressure_slope[contracted], force[contracted],
+         force_slope[contracted]) = _branch_array(lo[contracted], length[contracted], params)
     with np.errstate(invalid='ignore'):
         status[valid & (force >= target)] = Status.UNREACHABLE
     active = np.flatnonzero(status == Status.NOT_CONVERGED)
@@ -606,20 +635,35 @@ def _inverse_array(params, target, length, max_pressure):
     hi = np.full(active.size, _UPPER)
     cap = hi.copy()
     bracketed = np.zeros(active.size, dtype=bool)
+    curvature = np.full(active.size, np.inf)
+    pressure, pressure_slope = start_pressure[active], start_pressure_slope[active]
+    found = np.full(n, np.nan)                       # the pressure of each solved point
     for _ in range(MAX_ITERATIONS):
         if not active.size:
             break
         with np.errstate(divide='ignore', invalid='ignore'):
-            newton = np.where(slope > 0.0, x - h / slope, np.nan)
-        done = bracketed & (np.abs(newton - x) <= 1e-15 * x)
-        result = np.where(done & (lo < newton) & (newton < hi), newton, x)
+            step = np.where(slope > 0.0, h / slope, np.nan)
+            size = np.abs(step)
+            # a tiny step ends it, bracketed or not: Newton may close in from one side
+            done = (size <= _TOLERANCE * x) | ((size <= _LOCAL_STEP * x)
+                                               & (curvature * size * size <= _TOLERANCE2 * x))
+        newton = x - step
+        take = done & (lo < newton) & (newton < hi)
+        # p at the last Newton step, to first order: the step is below 1e-6 x
+        phi[active[done]] = np.where(take, newton, x)[done]
+        found[active[done]] = np.where(take, pressure - pressure_slope * step,
+                                       pressure)[done]
+        status[active[done]] = Status.OK
         upper = np.where(bracketed, hi, cap)
         use_newton = (lo < newton) & (newton < upper) & (bracketed | (cap == _UPPER))
         new = np.where(use_newton, newton,
                        np.where(x == 0.0, np.minimum(1e-3, 0.5 * upper), 0.5 * (lo + upper)))
-        x = new
-        pressure, pressure_slope, force, slope = _branch_array(x, l_a, params)
-        h = force - tgt
+        pressure, pressure_slope, force, new_slope = _branch_array(new, l_a, params)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            estimate = np.abs((new_slope - slope) / ((new - x) * new_slope))
+        update = (x > 0.0) & (new != x) & (new_slope != 0.0)
+        curvature = np.where(update, estimate, curvature)
+        x, h, slope = new, force - tgt, new_slope
         past_peak = pressure_slope <= 0.0
         positive = ~past_peak & (h > 0.0)
         zero = ~past_peak & (h == 0.0)
@@ -628,27 +672,25 @@ def _inverse_array(params, target, length, max_pressure):
         hi = np.where(positive, x, hi)
         bracketed = bracketed | positive
         lo = np.where(~past_peak & (h < 0.0) & ~too_high, x, lo)
-        converged = zero | (bracketed & (hi - lo <= _TOLERANCE * x))
-        no_root = ~bracketed & (cap - lo <= _HUMP_WIDTH * cap + _HUMP_FLOOR)
-        phi[active[done]] = result[done]
-        status[active[done]] = Status.OK
-        fresh = converged & ~done
-        phi[active[fresh]] = x[fresh]
-        status[active[fresh]] = Status.OK
-        status[active[(too_high | no_root) & ~done & ~fresh]] = Status.UNREACHABLE
+        converged = ~done & (zero | (bracketed & (hi - lo <= _TOLERANCE * x)))
+        no_root = ~done & ~bracketed & (cap - lo <= _HUMP_WIDTH * cap + _HUMP_FLOOR)
+        phi[active[converged]] = x[converged]
+        found[active[converged]] = pressure[converged]
+        status[active[converged]] = Status.OK
+        status[active[(too_high & ~done & ~converged) | no_root]] = Status.UNREACHABLE
         keep = ~(done | converged | too_high | no_root)
         active = active[keep]
-        tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed = (
-            v[keep] for v in (tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed))
-    pressure = np.full(n, np.nan)
+        tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed, curvature, pressure, \
+            pressure_slope = (v[keep] for v in (tgt, l_a, p_max, x, lo, hi, cap, h, slope,
+                                                bracketed, curvature, pressure,
+                                                pressure_slope))
     solved = np.flatnonzero(status == Status.OK)
     if solved.size:
-        p = _branch_array(phi[solved], length[solved], params)[0]
-        pressure[solved] = p
+        p = found[solved]
         lower_status = _lower_status_array(coefficients(params, p, length[solved]))
-        over = p > max_pressure[solved]
-        lower_status[over] = Status.UNREACHABLE
+        lower_status[p > max_pressure[solved]] = Status.UNREACHABLE
         status[solved] = lower_status
+    pressure = np.where(np.isin(status, (Status.OK, Status.UNREACHABLE)), found, np.nan)
     phi[status != Status.OK] = np.nan
     return _record_array(params, pressure, length, phi, status)
 

@@ -1,6 +1,10 @@
 """The node's wiring, driven from rclpy as users drive it (the numbers are the core's)."""
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -286,5 +290,30 @@ def test_invalid_parameter_file_exits_with_a_message(ros_context, tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('muscle_node:\n  ros__parameters:\n    end_cap_radius: 0.001\n')
     node = NodeProcess('/bad', '--params-file', str(bad))
-    output, _ = node.process.communicate(timeout=30)
+    try:
+        output, _ = node.process.communicate(timeout=30)
+    finally:
+        if node.alive():               # it should have refused to start: do not leak it
+            node.stop()
     assert node.process.returncode == 2 and 'end_cap_radius' in output
+
+
+def test_sfm_ros_client_talks_to_the_node(muscle_node, probe, muscle):
+    client = [sys.executable, '-m', 'sfm_ros.client', '--namespace', NS]
+    environment = dict(os.environ)
+    result = subprocess.run(client + ['inverse', '--force', '150', '--length', '0.095'],
+                            capture_output=True, text=True, env=environment, timeout=60)
+    assert result.returncode == 0, result.stderr
+    answer = json.loads(result.stdout.splitlines()[-1])
+    assert answer['success'] and answer['pressure'] == solve_pressure(muscle, 150.0,
+                                                                      0.095).pressure
+    result = subprocess.run(client + ['pub', '--pressure', '3e5', '--length', '0.095',
+                                      '--count', '3'],
+                            capture_output=True, text=True, env=environment, timeout=60)
+    assert result.returncode == 0, result.stderr
+    last = json.loads(result.stdout.splitlines()[-1])
+    assert last['force'] == solve_force(muscle, 3e5, 0.095).force
+    result = subprocess.run(client + ['--namespace', '/nobody', 'predict', '--pressure',
+                                      '1e5'], capture_output=True, text=True,
+                            env=environment, timeout=60)
+    assert result.returncode == 1 and 'not available' in result.stderr
