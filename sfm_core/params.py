@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import math
 import numbers
+import os
 import re
 import sys
 from pathlib import Path
@@ -22,13 +23,26 @@ import yaml
 #: The ROS node name under which the parameter file keeps its values.
 NODE_NAME = 'muscle_node'
 
-#: Where the prototype's parameter file is looked for: the source tree's ``config/``, then
-#: ``<prefix>/share/sfm_muscle/config/`` where both ``pip install`` and the ROS package
-#: install it.
-PROTOTYPE_CANDIDATES = (
-    Path(__file__).resolve().parent.parent / 'config' / 'prototype.yaml',
-    Path(sys.prefix) / 'share' / 'sfm_muscle' / 'config' / 'prototype.yaml',
-)
+_PROTOTYPE = Path('share') / 'sfm_muscle' / 'config' / 'prototype.yaml'
+
+
+def _prototype_candidates() -> list[Path]:
+    """Where ``config/prototype.yaml`` may be, in the order it is looked for.
+
+    The source tree's ``config/``; then ``<prefix>/share/sfm_muscle/config/`` for the
+    prefix this package is installed in (``<prefix>/lib/pythonX.Y/site-packages``), for
+    ``sys.prefix`` (``pip install .``) and for every prefix on ``AMENT_PREFIX_PATH`` (a
+    sourced ROS workspace). Reading that variable needs no ROS import.
+    """
+    here = Path(__file__).resolve().parent
+    candidates = [here.parent / 'config' / 'prototype.yaml']
+    if len(here.parents) > 3:
+        candidates.append(here.parents[3] / _PROTOTYPE)
+    candidates.append(Path(sys.prefix) / _PROTOTYPE)
+    candidates += [Path(prefix) / _PROTOTYPE
+                   for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+                   if prefix]
+    return candidates
 
 
 def prototype_file() -> Path:
@@ -39,11 +53,12 @@ def prototype_file() -> Path:
     ValueError
         If it is neither in the source tree nor installed.
     """
-    for candidate in PROTOTYPE_CANDIDATES:
+    candidates = _prototype_candidates()
+    for candidate in candidates:
         if candidate.is_file():
             return candidate
     raise ValueError('prototype parameter file not found; looked in '
-                     + ', '.join(str(c) for c in PROTOTYPE_CANDIDATES))
+                     + ', '.join(str(c) for c in candidates))
 
 
 class ParameterSpec(NamedTuple):

@@ -71,8 +71,20 @@ def test_colcon_builds_the_workspace(tmp_path):
     clean_tree(workspace / 'src' / 'sfm_muscle')
     run(['colcon', 'build', '--cmake-args', '-Wno-dev', f'-DPython3_EXECUTABLE={sys.executable}',
          '-DBUILD_TESTING=OFF', f'-DCMAKE_PREFIX_PATH={VENV}'], workspace)
-    for what, path in installed_files(workspace / 'install' / 'sfm_muscle').items():
+    prefix = workspace / 'install' / 'sfm_muscle'
+    for what, path in installed_files(prefix).items():
         assert path.exists(), f'{what} not installed by colcon at {path}'
+    # the installed core finds its installed prototype, away from the source tree
+    site = next(prefix.glob('lib/python3*/site-packages'))
+    check = subprocess.run(
+        [sys.executable, '-c', 'import sfm_core; print(sfm_core.__file__); '
+         'print(sfm_core.prototype_file()); print(sfm_core.load_parameters().fibre_count)'],
+        cwd=tmp_path, capture_output=True, text=True,
+        env=dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix)))
+    assert check.returncode == 0, check.stderr
+    module, prototype, count = check.stdout.split()
+    assert module.startswith(str(site)) and prototype.startswith(str(prefix))
+    assert count == '12'
 
 
 def test_message_status_codes_are_the_cores():
