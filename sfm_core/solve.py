@@ -4,7 +4,9 @@ Every entry point accepts floats or numpy arrays (broadcast together) and return
 :class:`~sfm_core.results.Equilibrium`. Floats take a pure-Python path, because numpy
 calls on one element cost about a microsecond each and a solve makes dozens; arrays take
 a vectorised path. Both evaluate the same equations from :mod:`sfm_core.equilibrium`,
-follow the same steps, and are held by the tests to agree.
+follow the same steps, and are held by the tests to agree (to 1e-13 in phi: the array
+path takes sine and cosine from tan(phi / 2), which numpy vectorises, see
+:func:`_trig_array`).
 
 The physical equilibrium is the smallest root phi of the reduced equation G on (0, pi),
 the one reached continuously from the straight tube. With g0 = G(0+) = K_r - p r0:
@@ -29,7 +31,8 @@ import math
 
 import numpy as np
 
-from .equilibrium import (SMALL_ANGLE, coefficients, equilibrium_pressure, geometry,
+from .equilibrium import (SMALL_ANGLE, Coefficients, coefficients, equilibrium_pressure,
+                          geometry,
                           reduced_equation, small_angle_terms_array, small_angle_terms_scalar)
 from .params import MuscleParameters
 from .results import Equilibrium, Status, Stiffness
@@ -45,6 +48,9 @@ _HUMP_WIDTH = 1e-9
 _HUMP_FLOOR = 1e-12
 #: The fibre-model step (below) needs only this relative accuracy: it is a start.
 _MODEL_STEP = 1e-4
+#: Relative step below which the array path hands a bracketed point to plain Newton.
+_POLISH_STEP = 1e-4
+_POLISH_ITERATIONS = 8
 #: Grid of the fallback scan for the first cell where G turns positive.
 _SCAN_POINTS = 128
 #: Bisections that locate the top of a hump of G narrower than the scan's grid.
@@ -408,22 +414,47 @@ def _fibre_model_step_array(x, g, slope, fibre, hi):
     return result
 
 
+def _trig_array(phi):
+    """sin, cos and tan of half of an array of angles, from one call to np.tan.
+
+    numpy's float64 tan is vectorised and its sin and cos are not (here: 2.3 ns against
+    13 and 22 ns an element); sin = 2t / (1 + t^2) and cos = (1 - t^2) / (1 + t^2) with
+    t = tan(phi / 2) are good to a few ulps, absolute, on (0, pi), which is all the
+    equations need (their cancellations are taken care of by the small-angle terms).
+    """
+    tan_half = np.tan(0.5 * phi)
+    square = tan_half * tan_half
+    inverse = 1.0 / (1.0 + square)
+    return 2.0 * tan_half * inverse, (1.0 - square) * inverse, tan_half
+
+
 def _evaluate_array(phi, coeffs):
-    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+    sin_phi, cos_phi, _ = _trig_array(phi)
     return reduced_equation(phi, sin_phi, cos_phi,
                             small_angle_terms_array(phi, sin_phi, cos_phi), coeffs)
 
 
 def _take(record, index):
-    """The same named tuple with every array field indexed (constants kept as they are)."""
+    """The same named tuple with every array field indexed (constants kept as they are).
+
+    A boolean mask is turned into integer indices first: gathering by integers is
+    several times faster than masking, once per field.
+    """
+    index = _indices(index)
     return type(record)(*(value[index] if np.ndim(value) else value for value in record))
+
+
+def _indices(index):
+    """Integer indices of a boolean mask (integer indices pass through)."""
+    index = np.asarray(index)
+    return np.flatnonzero(index) if index.dtype == bool else index
 
 
 def _scan_array(coeffs, lo):
     """:func:`_scan_scalar` over arrays: ``(found, a, b, g, slope)``."""
     width = (_UPPER - lo) / _SCAN_POINTS
     grid = lo[:, None] + width[:, None] * np.arange(1, _SCAN_POINTS + 1)[None, :]
-    wide = type(coeffs)(*(v[:, None] if np.ndim(v) else v for v in coeffs))
+    wide = Coefficients(*(v[:, None] if np.ndim(v) else v for v in coeffs))
     g, slope = _evaluate_array(grid, wide)
     positive = g > 0.0
     found = positive.any(axis=1)
@@ -449,6 +480,35 @@ def _scan_array(coeffs, lo):
         b[missed], g_b[missed], slope_b[missed] = top, g_top, slope_top
         found[missed] = hump & (g_top > 0.0)
     return found, a, b, g_b, slope_b
+
+
+def _polish_array(x, coeffs, previous_slope, previous_x):
+    """Newton steps from ``x`` (already one step from ``previous_x``) to convergence.
+
+    For points bracketed and within ``_POLISH_STEP`` of the root, where every further
+    Newton step is inside the bracket and quadratically convergent: the same iterates as
+    the full loop, without its bookkeeping. Returns ``(phi, status)``.
+    """
+    phi = np.full(x.size, np.nan)
+    status = np.full(x.size, Status.NOT_CONVERGED, dtype=np.int8)
+    active = np.arange(x.size)
+    for _ in range(_POLISH_ITERATIONS):
+        g, slope = _evaluate_array(x, coeffs)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            curvature = np.abs((slope - previous_slope) / ((x - previous_x) * slope))
+            step = g / slope
+            size = np.abs(step)
+            done = (slope > 0.0) & ((size <= _TOLERANCE * x) | (g == 0.0) | (
+                (size <= _LOCAL_STEP * x) & (curvature * size * size <= _TOLERANCE2 * x)))
+        phi[active[done]] = (x - np.where(g == 0.0, 0.0, step))[done]
+        status[active[done]] = Status.OK
+        keep = _indices(~done & (slope > 0.0))
+        if not keep.size:
+            break
+        active, coeffs = active[keep], _take(coeffs, keep)
+        previous_slope, previous_x = slope[keep], x[keep]
+        x = x[keep] - step[keep]
+    return phi, status
 
 
 def _solve_phi_array(coeffs, below_membrane):
@@ -491,6 +551,15 @@ def _solve_phi_array(coeffs, below_membrane):
                 (size <= _LOCAL_STEP * x) & (curvature * size * size <= _TOLERANCE2 * x)))
         inside = (lo < newton) & (newton < hi)
         result = np.where(inside, newton, x)
+        # bracketed and in Newton's quadratic regime: the rest is plain Newton steps,
+        # which the lean loop of _polish_array takes at a third of the cost
+        handoff = np.flatnonzero(~done & rising & inside & bracketed
+                                 & (size <= _POLISH_STEP * x))
+        if handoff.size:
+            phi[active[handoff]], status[active[handoff]] = _polish_array(
+                newton[handoff], _take(c, handoff), slope[handoff], x[handoff])
+            done[handoff] = True
+            result[handoff] = phi[active[handoff]]
         new = np.where(rising & inside, newton, 0.5 * (lo + hi))
         at_zero = (x == 0.0) & ~(rising & inside)
         if at_zero.any():
@@ -543,12 +612,15 @@ def _solve_phi_array(coeffs, below_membrane):
         raise_lo = moving & ~positive & ~zero & ((slope > 0.0) | seen)
         lo = np.where(raise_lo, x, lo)
         converged = moving & (zero | (bracketed & (hi - lo <= _TOLERANCE * x)))
-        phi[active[done]] = result[done]
+        finished = done.copy()
+        finished[handoff] = False              # _polish_array set these already
+        phi[active[finished]] = result[finished]
         phi[active[converged]] = x[converged]
-        status[active[done | converged]] = Status.OK
+        status[active[finished | converged]] = Status.OK
         keep = ~(done | converged) & (status[active] == Status.NOT_CONVERGED)
         if keep.all():
             continue
+        keep = _indices(keep)
         active, c, fibre = active[keep], _take(c, keep), fibre[keep]
         x, lo, hi, g, slope, bracketed, curvature, scanned, seen, model_tried = (
             v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned, seen,
@@ -562,10 +634,10 @@ def _record_array(params, pressure, length, phi, status) -> Equilibrium:
     values = [np.full(phi.shape, np.nan) for _ in range(6)]
     if solved.any():
         x, l_s, p_s = phi[solved], length[solved], pressure[solved]
-        sin_phi, cos_phi = np.sin(x), np.cos(x)
+        sin_phi, cos_phi, tan_half = _trig_array(x)
         for out, value in zip(values, geometry(
                 x, sin_phi, small_angle_terms_array(x, sin_phi, cos_phi), p_s, l_s,
-                params, np.tan(0.5 * x))):
+                params, tan_half)):
             out[solved] = value
     radius, fibre_length, tension, force, max_radius, strain = values
     status = status.copy()
@@ -601,10 +673,10 @@ def _forward_array(params, pressure, length):
 
 
 def _branch_array(phi, length, params):
-    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+    sin_phi, cos_phi, tan_half = _trig_array(phi)
     return equilibrium_pressure(phi, sin_phi, cos_phi,
                                 small_angle_terms_array(phi, sin_phi, cos_phi),
-                                np.tan(0.5 * phi), length, params)
+                                tan_half, length, params)
 
 
 def _inverse_array(params, target, length, max_pressure):
@@ -678,7 +750,7 @@ def _inverse_array(params, target, length, max_pressure):
         found[active[converged]] = pressure[converged]
         status[active[converged]] = Status.OK
         status[active[(too_high & ~done & ~converged) | no_root]] = Status.UNREACHABLE
-        keep = ~(done | converged | too_high | no_root)
+        keep = _indices(~(done | converged | too_high | no_root))
         active = active[keep]
         tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed, curvature, pressure, \
             pressure_slope = (v[keep] for v in (tgt, l_a, p_max, x, lo, hi, cap, h, slope,

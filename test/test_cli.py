@@ -86,7 +86,8 @@ def test_characteristic_in_every_output_mode(capsys, tmp_path, prototype):
     table = capsys.readouterr().out
     assert 'threshold pressure' in table and 'F at 5 % [N]' in table
     out = run_json(capsys, 'characteristic', '--pressures', '1e5,3e5', '--json')
-    assert out['rows'][2][2] == solve_force(prototype, 3e5, 0.095).force
+    assert out['rows'][2][2] == pytest.approx(solve_force(prototype, 3e5, 0.095).force,
+                                              rel=1e-12)
     assert main(['characteristic', '--csv', '--contractions', '0:0.1:3']) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith('contraction [1],') and len(lines) == 4

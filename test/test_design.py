@@ -17,16 +17,18 @@ def test_characteristic_is_forward_solves_with_thresholds(prototype):
     assert result.force.shape == (2, 3)
     for i, p in enumerate(result.pressure):
         for j, c in enumerate(result.contraction):
-            assert result.force[i, j] == solve_force(prototype, p, 0.1 * (1 - c)).force
+            assert result.force[i, j] == pytest.approx(
+                solve_force(prototype, p, 0.1 * (1 - c)).force, rel=1e-12)
     for j, c in enumerate(result.contraction):
         threshold = solve_pressure(prototype, 0.0, 0.1 * (1 - c)).pressure
-        assert result.threshold_pressure[j] == threshold
+        assert result.threshold_pressure[j] == pytest.approx(threshold, rel=1e-12)
 
 
 def test_sweeps_vary_one_design_parameter(prototype):
     result = design.sweep(prototype, 'radius', [0.005, 0.01], [1 * BAR], [0.0, 0.05])
     muscle = prototype.replace(chamber_radius=0.01, end_cap_radius=0.01)
-    assert result.force[1, 0, 1] == solve_force(muscle, 1 * BAR, 0.095).force
+    assert result.force[1, 0, 1] == pytest.approx(solve_force(muscle, 1 * BAR, 0.095).force,
+                                                  rel=1e-12)
     assert result.strain_limit == prototype.max_strain
     with pytest.raises(ValueError, match='sweep parameter'):
         design.sweep(prototype, 'colour', [1.0], [BAR], [0.0])

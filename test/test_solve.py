@@ -214,19 +214,25 @@ def test_array_and_scalar_calls_agree(prototype):
     for i in range(pressures.size):
         one = solve_force(prototype, pressures[i], lengths[i])
         assert one.status == batch.status[i]
-        for name in ('force', 'phi', 'max_strain'):
-            np.testing.assert_allclose(getattr(one, name), getattr(batch, name)[i],
-                                       rtol=1e-13, atol=0)
-        back = solve_pressure(prototype, abs(np.nan_to_num(batch.force[i])), lengths[i])
-        assert back.status == inverse.status[i]
-        np.testing.assert_allclose(back.pressure, inverse.pressure[i], rtol=1e-13)
+        # the paths take sin and cos differently (math vs tan(phi/2)): a few ulps in
+        # phi, which F = N T - p pi r^2 can amplify where its terms nearly cancel
+        np.testing.assert_allclose(one.phi, batch.phi[i], rtol=1e-13, atol=0)
+        np.testing.assert_allclose(one.max_strain, batch.max_strain[i], rtol=1e-13, atol=0)
+        scale = abs(one.force) + abs(one.fibre_tension) * prototype.fibre_count
+        np.testing.assert_allclose(one.force, batch.force[i], rtol=0, atol=1e-12 * scale)
+        target = abs(np.nan_to_num(batch.force[i]))
+        back = solve_pressure(prototype, target, lengths[i])
+        if target > 1e-6:        # at F = 0 the sign of rounding decides OK vs NO_PULL
+            assert back.status == inverse.status[i]
+        np.testing.assert_allclose(back.pressure, inverse.pressure[i], rtol=1e-12)
 
 
 def test_arrays_broadcast(prototype):
     record = solve_force(prototype, np.array([1, 2, 3])[:, None] * BAR,
                          np.array([0.1, 0.095])[None, :])
     assert record.force.shape == (3, 2) and record.status.shape == (3, 2)
-    assert record.force[1, 1] == solve_force(prototype, 2 * BAR, 0.095).force
+    assert record.force[1, 1] == pytest.approx(solve_force(prototype, 2 * BAR, 0.095).force,
+                                               rel=1e-13)
 
 
 # -- the physical branch over a wide box of muscles -----------------------------------
