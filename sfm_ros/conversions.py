@@ -81,12 +81,11 @@ def state_message(record: Equilibrium, stamp: Time, frame_id: str = '') -> Muscl
     return message
 
 
-def invalid_state(pressure: float, length: float, stamp: Time) -> MuscleState:
-    """A MuscleState for inputs the model cannot use (status INVALID_INPUT)."""
+def invalid_record(pressure: float, length: float) -> Equilibrium:
+    """The result record of inputs the model cannot use (status INVALID_INPUT)."""
     nan = math.nan
-    record = Equilibrium(nan, pressure, length, nan, nan, nan, nan, nan, nan, nan,
-                         Status.INVALID_INPUT)
-    return state_message(record, stamp)
+    return Equilibrium(nan, pressure, length, nan, nan, nan, nan, nan, nan, nan,
+                       Status.INVALID_INPUT)
 
 
 def published_force(record: Equilibrium) -> float | None:

@@ -138,15 +138,15 @@ class MuscleNode(Node):
             self.declare_parameter(setting.name, setting.default, _descriptor(
                 setting.description, setting.minimum, setting.maximum))
         self._muscle = self._muscle_from_parameters()
-        self._check_settings({s.name: self.get_parameter(s.name).value
-                              for s in NODE_SETTINGS})
+        self._read_settings()
+        self._check_settings(self._settings)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._pressure: Reading | None = None
         self._length: Reading | None = None
         self._pressure_time = self._length_time = None
-        self._last_state = None
+        self._last = None          # (record, stamp) of the latest update, for diagnostics
 
         self._force_pub = self.create_publisher(Float64, 'force', OUTPUT_QOS)
         self._state_pub = self.create_publisher(MuscleState, 'state', OUTPUT_QOS)
@@ -166,7 +166,11 @@ class MuscleNode(Node):
     # -- parameters --------------------------------------------------------------------
 
     def _setting(self, name):
-        return self.get_parameter(name).value
+        # read once per change (see _apply_parameters), not once per message
+        return self._settings[name]
+
+    def _read_settings(self):
+        self._settings = {s.name: self.get_parameter(s.name).value for s in NODE_SETTINGS}
 
     def _muscle_from_parameters(self) -> MuscleParameters:
         return MuscleParameters.from_mapping(
@@ -193,6 +197,7 @@ class MuscleNode(Node):
 
     def _apply_parameters(self, parameters) -> None:
         self._muscle = self._muscle_from_parameters()
+        self._read_settings()
         self.get_logger().info('parameters set: ' + ', '.join(
             f'{p.name} = {p.value}' for p in parameters))
 
@@ -220,20 +225,20 @@ class MuscleNode(Node):
         error = self._pressure.error or self._length.error
         if error:
             self._warn(error)
-            self._last_state = conversions.invalid_state(self._pressure.value,
-                                                         self._length.value, stamp)
-            self._state_pub.publish(self._last_state)
-            return
-        record = solve_force(self._muscle, self._pressure.value, self._length.value)
-        force = conversions.published_force(record)
-        if force is None:
-            self._warn(f'{record.status.label}: {record.status.meaning} '
-                       f'(p = {record.pressure:g} Pa, l = {record.length:g} m)')
+            record = conversions.invalid_record(self._pressure.value, self._length.value)
         else:
-            # the force first: it is what a control loop waits for
-            self._force_pub.publish(Float64(data=force))
-        self._last_state = conversions.state_message(record, stamp)
-        self._state_pub.publish(self._last_state)
+            record = solve_force(self._muscle, self._pressure.value, self._length.value)
+            force = conversions.published_force(record)
+            if force is None:
+                self._warn(f'{record.status.label}: {record.status.meaning} '
+                           f'(p = {record.pressure:g} Pa, l = {record.length:g} m)')
+            else:
+                # the force first: it is what a control loop waits for
+                self._force_pub.publish(Float64(data=force))
+        self._last = record, stamp
+        # a MuscleState costs more to build than the solve: only for those who listen
+        if self._state_pub.get_subscription_count():
+            self._state_pub.publish(conversions.state_message(record, stamp))
 
     def _on_force_target(self, message: Float64) -> None:
         record, error = self._solve_inverse(message.data, math.nan)
@@ -295,25 +300,25 @@ class MuscleNode(Node):
         level, message = self._diagnosis()
         status = DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}',
                                   message=message, hardware_id='sfm_muscle')
-        state = self._last_state
-        if state is not None:
+        if self._last is not None:
+            record = self._last[0]
             status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-                ('pressure [Pa]', state.pressure), ('length [m]', state.length),
-                ('force [N]', state.force), ('max_strain [1]', state.max_strain),
-                ('status', state.status_label))]
+                ('pressure [Pa]', record.pressure), ('length [m]', record.length),
+                ('force [N]', record.force), ('max_strain [1]', record.max_strain),
+                ('status', Status(int(record.status)).label))]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._now()
         self._diagnostics_pub.publish(array)
 
     def _diagnosis(self):
-        if self._last_state is None:
+        if self._last is None:
             return DiagnosticStatus.WARN, 'waiting for pressure and length'
         timeout = self._setting('input_timeout')
         now = self.get_clock().now()
         for name, time in (('pressure', self._pressure_time), ('length', self._length_time)):
             if (now - time).nanoseconds * 1e-9 > timeout:
                 return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
-        status = Status(self._last_state.status)
+        status = Status(int(self._last[0].status))
         if status in (Status.INVALID_INPUT, Status.NO_EQUILIBRIUM, Status.NOT_CONVERGED):
             return DiagnosticStatus.ERROR, f'{status.label}: {status.meaning}'
         if status is Status.STRAIN_LIMIT:
