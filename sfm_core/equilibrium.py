@@ -154,44 +154,42 @@ def geometry(phi, sin_phi, terms, pressure, length, params: MuscleParameters, ta
     return curvature_radius, fibre_length, fibre_tension, force, max_radius, max_strain
 
 
-def equilibrium_pressure(phi, sin_phi, cos_phi, terms, tan_half, length,
-                         params: MuscleParameters):
+def equilibrium_pressure(phi, sin_phi, cos_phi, terms, tan_half, coeffs: Coefficients,
+                         length, params: MuscleParameters):
     """Equation (4) solved for p at a given angle, with the force it implies.
 
     G is linear in p, G = M(phi) - p P(phi), so each angle phi on the equilibrium curve
     of a length l has one pressure p = M / P. The inverse solves walk along this curve.
+    ``coeffs`` are ``coefficients(params, 0.0, length)``: the terms of G without p.
 
     Returns
     -------
     (pressure [Pa], dpressure/dphi [Pa/rad], force [N], dforce/dphi [N/rad])
         The force is equation (5) at that pressure; the derivatives are along the curve.
     """
+    rubber, _, cap_stretch, _, fibre, stretch, elongation = coeffs
     sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = terms
     inv_sin = 1.0 / sin_phi
     a = sin_minus_phi_cos * inv_sin * inv_sin
     d = phi_minus_sin_cos * inv_sin * inv_sin
     quarter_length = 0.25 * length
-    stretch = length / params.initial_length
-    fibre = params.fibre_projection_sum * params.fibre_stiffness / length
-    fibre_stretch = (stretch - 1.0) * phi + phi_minus_sin
-    cap_stretch = params.cap_stretch_stiffness
-    rubber = quarter_length * params.membrane_pressure
+    fibre_stretch = elongation * phi + phi_minus_sin
     resisting = rubber * a + cap_stretch * phi * inv_sin + fibre * fibre_stretch   # M
     resisting_slope = (rubber * (phi - 2.0 * cos_phi * a) * inv_sin + cap_stretch * a
                        + fibre * (stretch - cos_phi))
-    pushed = quarter_length * d + params.end_cap_radius                           # P
+    r0 = params.end_cap_radius
+    pushed = quarter_length * d + r0                                              # P
     pushed_slope = quarter_length * (2.0 - 2.0 * cos_phi * d * inv_sin)
     pressure = resisting / pushed
     pressure_slope = (resisting_slope - pressure * pushed_slope) / pushed
-    # (6) and (5) along the curve
-    tension = params.fibre_stiffness * fibre_stretch * inv_sin
-    tension_slope = params.fibre_stiffness * stretch * a
-    max_radius = params.end_cap_radius + 0.5 * length * tan_half
-    max_radius_slope = quarter_length * (1.0 + tan_half * tan_half)
+    # (6) and (5) along the curve: N T = N Ef Af (l phi / l0 - sin phi) / sin phi
+    fibres = params.fibre_count * params.fibre_stiffness
+    max_radius = r0 + 0.5 * length * tan_half
     area = math.pi * max_radius * max_radius
-    force = params.fibre_count * tension - pressure * area
-    force_slope = (params.fibre_count * tension_slope - pressure_slope * area
-                   - pressure * 2.0 * math.pi * max_radius * max_radius_slope)
+    force = fibres * fibre_stretch * inv_sin - pressure * area
+    force_slope = (fibres * stretch * a - pressure_slope * area
+                   - pressure * 0.5 * math.pi * length * max_radius
+                   * (1.0 + tan_half * tan_half))
     return pressure, pressure_slope, force, force_slope
 
 

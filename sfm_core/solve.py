@@ -291,11 +291,11 @@ def _forward_scalar(params: MuscleParameters, pressure: float, length: float):
     return _record_scalar(params, pressure, length, phi, status)
 
 
-def _branch_scalar(phi, length, params):
+def _branch_scalar(phi, coeffs, length, params):
     sin_phi, cos_phi = math.sin(phi), math.cos(phi)
     return equilibrium_pressure(phi, sin_phi, cos_phi,
                                 small_angle_terms_scalar(phi, sin_phi, cos_phi),
-                                math.tan(0.5 * phi), length, params)
+                                math.tan(0.5 * phi), coeffs, length, params)
 
 
 def _inverse_scalar(params, target, length, max_pressure):
@@ -304,9 +304,11 @@ def _inverse_scalar(params, target, length, max_pressure):
             and length > 0.0 and max_pressure > 0.0):
         return _record_scalar(params, _NAN, length, _NAN, Status.INVALID_INPUT)
     stretch = length / params.initial_length
+    curve = coefficients(params, 0.0, length)     # G's terms without the pressure
     if stretch < 1.0:
         lo = _taut_angle_scalar(stretch)
-        pressure, pressure_slope, force, force_slope = _branch_scalar(lo, length, params)
+        pressure, pressure_slope, force, force_slope = _branch_scalar(lo, curve, length,
+                                                                      params)
     else:
         # the curve's start at the straight tube: p = inflation pressure, T = Ef Af (l/l0-1)
         lo = 0.0
@@ -336,7 +338,8 @@ def _inverse_scalar(params, target, length, max_pressure):
             new = min(1e-3, 0.5 * upper)
         else:
             new = 0.5 * (lo + upper)
-        pressure, pressure_slope, force, new_slope = _branch_scalar(new, length, params)
+        pressure, pressure_slope, force, new_slope = _branch_scalar(new, curve, length,
+                                                                    params)
         if x > 0.0 and new != x and new_slope != 0.0:
             curvature = abs((new_slope - slope) / ((new - x) * new_slope))
         x, h, slope = new, force - target, new_slope
@@ -672,11 +675,11 @@ def _forward_array(params, pressure, length):
     return _record_array(params, pressure, length, phi, status)
 
 
-def _branch_array(phi, length, params):
+def _branch_array(phi, coeffs, length, params):
     sin_phi, cos_phi, tan_half = _trig_array(phi)
     return equilibrium_pressure(phi, sin_phi, cos_phi,
                                 small_angle_terms_array(phi, sin_phi, cos_phi),
-                                tan_half, length, params)
+                                tan_half, coeffs, length, params)
 
 
 def _inverse_array(params, target, length, max_pressure):
@@ -688,6 +691,7 @@ def _inverse_array(params, target, length, max_pressure):
              & (max_pressure > 0.0))
     status[~valid] = Status.INVALID_INPUT
     stretch = length / params.initial_length
+    curve = coefficients(params, np.zeros(n), length)   # G's terms without the pressure
     lo = np.zeros(n)
     force = (params.fibre_count * params.fibre_stiffness * (stretch - 1.0)
              - params.inflation_pressure * math.pi * params.end_cap_radius ** 2)
@@ -698,11 +702,13 @@ def _inverse_array(params, target, length, max_pressure):
     if contracted.size:
         lo[contracted] = _taut_angle_array(stretch[contracted])
         (start_pressure[contracted], start_pressure_slope[contracted], force[contracted],
-         force_slope[contracted]) = _branch_array(lo[contracted], length[contracted], params)
+         force_slope[contracted]) = _branch_array(lo[contracted], _take(curve, contracted),
+                                                  length[contracted], params)
     with np.errstate(invalid='ignore'):
         status[valid & (force >= target)] = Status.UNREACHABLE
     active = np.flatnonzero(status == Status.NOT_CONVERGED)
     tgt, l_a, p_max = target[active], length[active], max_pressure[active]
+    curve_a = _take(curve, active)
     x, lo, h, slope = lo[active], lo[active], force[active] - tgt, force_slope[active]
     hi = np.full(active.size, _UPPER)
     cap = hi.copy()
@@ -730,7 +736,7 @@ def _inverse_array(params, target, length, max_pressure):
         use_newton = (lo < newton) & (newton < upper) & (bracketed | (cap == _UPPER))
         new = np.where(use_newton, newton,
                        np.where(x == 0.0, np.minimum(1e-3, 0.5 * upper), 0.5 * (lo + upper)))
-        pressure, pressure_slope, force, new_slope = _branch_array(new, l_a, params)
+        pressure, pressure_slope, force, new_slope = _branch_array(new, curve_a, l_a, params)
         with np.errstate(divide='ignore', invalid='ignore'):
             estimate = np.abs((new_slope - slope) / ((new - x) * new_slope))
         update = (x > 0.0) & (new != x) & (new_slope != 0.0)
@@ -751,7 +757,7 @@ def _inverse_array(params, target, length, max_pressure):
         status[active[converged]] = Status.OK
         status[active[(too_high & ~done & ~converged) | no_root]] = Status.UNREACHABLE
         keep = _indices(~(done | converged | too_high | no_root))
-        active = active[keep]
+        active, curve_a = active[keep], _take(curve_a, keep)
         tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed, curvature, pressure, \
             pressure_slope = (v[keep] for v in (tgt, l_a, p_max, x, lo, hi, cap, h, slope,
                                                 bracketed, curvature, pressure,

@@ -289,7 +289,8 @@ def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual
     assert record.status is not Status.NOT_CONVERGED
     batch = solve_force(params, np.array([pressure]), np.array([length]))
     assert batch.status[0] == record.status
-    np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-13)
+    # both paths stop at G's rounding floor, which here can reach 1e-13 in phi
+    np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-12)
     scan = first_root_by_scan(params, pressure, length)
     if record.status.has_equilibrium:
         assert max(exact_residual(params, record)) <= 1e-9
@@ -322,3 +323,21 @@ def test_inverse_terminates_and_round_trips(prototype, m, target, contraction):
         if target > 1e-6:      # at F = 0 the sign of rounding decides OK vs NO_PULL
             assert forward.status == record.status
         assert forward.force == pytest.approx(target, rel=1e-9, abs=1e-6)
+
+
+@pytest.mark.parametrize('phi', [0.6, 0.65, 0.8, 1.0])
+def test_equilibrium_curve_is_the_forward_problem_read_backwards(prototype, phi):
+    # the inverse solve walks along p(phi), F(phi) of a length, with these derivatives
+    from sfm_core.equilibrium import coefficients
+    from sfm_core.solve import _branch_scalar
+    length = 0.095                   # phi0 = 0.552: these angles have taut fibres
+    curve = coefficients(prototype, 0.0, length)
+    p, dp, f, df = _branch_scalar(phi, curve, length, prototype)
+    h = 1e-6 * phi
+    p_up, _, f_up, _ = _branch_scalar(phi + h, curve, length, prototype)
+    p_down, _, f_down, _ = _branch_scalar(phi - h, curve, length, prototype)
+    assert dp == pytest.approx((p_up - p_down) / (2 * h), rel=1e-6)
+    assert df == pytest.approx((f_up - f_down) / (2 * h), rel=1e-6)
+    record = solve_force(prototype, p, length)
+    assert record.phi == pytest.approx(phi, rel=1e-12)
+    assert record.force == pytest.approx(f, rel=1e-10)
