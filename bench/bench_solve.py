@@ -17,15 +17,19 @@ from scipy.optimize import fsolve
 from sfm_core import load_parameters, solve_force, solve_pressure
 
 
-def median_time(call, repeat=2000, rounds=7):
-    """Median over ``rounds`` of the mean time of ``repeat`` calls [s]."""
+def median_time(call, repeat=2000, rounds=9):
+    """(median, best) over ``rounds`` of the mean time of ``repeat`` calls [s].
+
+    The best round shows the code's own cost; the median what a loaded, shared machine
+    (as these are) gives on a typical round.
+    """
     samples = []
     for _ in range(rounds):
         start = time.perf_counter()
         for _ in range(repeat):
             call()
         samples.append((time.perf_counter() - start) / repeat)
-    return statistics.median(samples)
+    return statistics.median(samples), min(samples)
 
 
 def naive_fsolve(params, pressure, length):
@@ -67,16 +71,23 @@ def main():
     pressures = rng.uniform(1e5, 4e5, n)
     lengths = params.initial_length * (1 - rng.uniform(0.0, 0.1, n))
     solve_force(params, pressures[:1000], lengths[:1000])      # warm-up
-    start = time.perf_counter()
-    batch = solve_force(params, pressures, lengths)
-    batch_time = (time.perf_counter() - start) / n
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        batch = solve_force(params, pressures, lengths)
+        times.append((time.perf_counter() - start) / n)
+    batch_time = statistics.median(times)
 
-    print(f'scalar forward solve        {forward * 1e6:8.2f} us   (target <= 10 us)')
-    print(f'scalar inverse solve        {inverse * 1e6:8.2f} us   (target <= 20 us)')
+    print('median (best) of 9 rounds')
+    print(f'scalar forward solve        {forward[0] * 1e6:8.2f} ({forward[1] * 1e6:.2f}) us'
+          '   (target <= 10 us)')
+    print(f'scalar inverse solve        {inverse[0] * 1e6:8.2f} ({inverse[1] * 1e6:.2f}) us'
+          '   (target <= 20 us)')
     print(f'batch forward, 10^6 points  {batch_time * 1e6:8.3f} us/point (target <= 1 us)'
           f'   statuses {np.bincount(batch.status).tolist()}')
-    print(f'baseline: naive fsolve      {baseline * 1e6:8.2f} us   '
-          f'-> forward is {baseline / forward:.1f}x faster (target >= 25x)')
+    print(f'baseline: naive fsolve      {baseline[0] * 1e6:8.2f} ({baseline[1] * 1e6:.2f}) us'
+          f'   -> forward is {baseline[0] / forward[0]:.1f}x faster '
+          f'({baseline[1] / forward[1]:.1f}x best to best; target >= 25x)')
     print(f'agreement with the baseline: |dF| = {abs(check - target):.3e} N')
 
 
