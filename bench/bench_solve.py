@@ -15,6 +15,7 @@ import numpy as np
 from scipy.optimize import fsolve
 
 from sfm_core import load_parameters, solve_force, solve_pressure
+from sfm_core.equilibrium import paper_terms
 
 
 def median_time(call, repeat=2000, rounds=9):
@@ -34,26 +35,16 @@ def median_time(call, repeat=2000, rounds=9):
 
 def naive_fsolve(params, pressure, length):
     """Equations (4)-(8) as written in the paper, solved together by fsolve."""
-    E, s, ri, r0 = (params.rubber_youngs_modulus, params.wall_thickness,
-                    params.chamber_radius, params.end_cap_radius)
-    N, l0, ef_af = params.fibre_count, params.initial_length, params.fibre_stiffness
-    S = sum(math.cos(2 * math.pi * n / N) for n in range(-(N // 4), N // 4 + 1))
-    p = pressure
+    fibre_sum = params.fibre_projection_sum
 
     def equations(x):
-        F, T, lf, R, phi = x
-        return [2 * E * R**2 * s / ri * (math.sin(phi) - phi * math.cos(phi))
-                + E * lf * s * (r0 - ri) / ri + T * math.sin(phi) * S
-                - p * (phi * R**2 + 2 * R * r0 * math.sin(phi)
-                       - R**2 / 2 * math.sin(2 * phi)),
-                F + p * math.pi * (r0 + R * (1 - math.cos(phi)))**2 - N * T,
-                l0 * (1 + T / ef_af) - lf,
-                R * phi - lf / 2,
-                R * math.sin(phi) - length / 2]
+        return [sum(terms) for terms in paper_terms(params, pressure, length, *x,
+                                                    sin=math.sin, cos=math.cos,
+                                                    fibre_sum=fibre_sum)]
 
     phi = 0.6
     R = length / (2 * math.sin(phi))
-    return fsolve(equations, [1000.0, 100.0, l0, R, phi], xtol=1e-12)
+    return fsolve(equations, [1000.0, 100.0, params.initial_length, R, phi], xtol=1e-12)
 
 
 def main():

@@ -193,34 +193,56 @@ def equilibrium_pressure(phi, sin_phi, cos_phi, terms, tan_half, coeffs: Coeffic
     return pressure, pressure_slope, force, force_slope
 
 
+def paper_terms(params: MuscleParameters, pressure, length, force, fibre_tension,
+                fibre_length, curvature_radius, phi, sin=np.sin, cos=np.cos, pi=math.pi,
+                number=float, fibre_sum=None):
+    """The terms of equations (4)-(8), written straight from the paper.
+
+    Each equation is the sum of its terms. ``sin``, ``cos``, ``pi`` and ``number`` (to
+    convert the parameters) choose the arithmetic: numpy by default; the tests pass
+    mpmath's to check solutions in 40 digits, the benchmark math's for its naive fsolve
+    (with ``fibre_sum``, S, computed once). This is the paper's form, independent of
+    the reduced equation the solver uses.
+
+    Returns
+    -------
+    tuple of 5 tuples
+        The terms of (4), (5), (6), (7), (8): [N], [N], [m], [m], [m].
+    """
+    E, s, ri, r0 = (number(params.rubber_youngs_modulus), number(params.wall_thickness),
+                    number(params.chamber_radius), number(params.end_cap_radius))
+    l0 = number(params.initial_length)
+    ef_af = number(params.fibre_youngs_modulus) * number(params.fibre_area)
+    N = params.fibre_count
+    S = fibre_sum if fibre_sum is not None else sum(
+        cos(2 * pi * n / N) for n in range(-(N // 4), N // 4 + 1))
+    p, R, T, lf = pressure, curvature_radius, fibre_tension, fibre_length
+    return (
+        (2 * E * R**2 * s / ri * (sin(phi) - phi * cos(phi)), E * lf * s * (r0 - ri) / ri,
+         T * sin(phi) * S, -p * (phi * R**2 + 2 * R * r0 * sin(phi) - R**2 / 2 * sin(2 * phi))),
+        (force, p * pi * (r0 + R * (1 - cos(phi)))**2, -N * T),
+        (l0, l0 * T / ef_af, -lf),
+        (R * phi, -lf / 2),
+        (R * sin(phi), -length / 2),
+    )
+
+
 def residuals(params: MuscleParameters, pressure, length, force, fibre_tension,
               fibre_length, curvature_radius, phi):
-    """Relative residuals of equations (4)-(8), written straight from the paper.
+    """Relative residuals of equations (4)-(8), from :func:`paper_terms`.
 
     Each residual is divided by the largest magnitude among its equation's terms, so 0
-    is exact and 1e-16 is rounding. Used by the tests to check every solve against the
-    paper, independently of the reduced form the solver uses.
+    is exact and 1e-16 is rounding (double precision: at small phi the paper's form
+    itself loses digits; the tests use 40-digit arithmetic there).
 
     Returns
     -------
     ndarray, shape (5, ...) [1]
         Residuals of (4), (5), (6), (7), (8), in that order.
     """
-    E, s, ri, r0 = (params.rubber_youngs_modulus, params.wall_thickness,
-                    params.chamber_radius, params.end_cap_radius)
-    N, l0, R, p = params.fibre_count, params.initial_length, curvature_radius, pressure
-    S = params.fibre_projection_sum
-    sin, cos = np.sin(phi), np.cos(phi)
-    eq4 = (2 * E * R**2 * s / ri * (sin - phi * cos), E * fibre_length * s * (r0 - ri) / ri,
-           fibre_tension * sin * S,
-           -p * (phi * R**2 + 2 * R * r0 * sin - R**2 / 2 * np.sin(2 * phi)))
-    eq5 = (force, p * np.pi * (r0 + R * (1 - cos))**2, -N * fibre_tension)
-    eq6 = (l0, l0 * fibre_tension / params.fibre_stiffness, -fibre_length)
-    eq7 = (R * phi, -fibre_length / 2)
-    eq8 = (R * sin, -length / 2)
-
     def relative(terms):
         scale = np.max([np.abs(t) for t in terms], axis=0)
         return np.abs(sum(terms)) / scale
 
-    return np.array([relative(eq) for eq in (eq4, eq5, eq6, eq7, eq8)])
+    return np.array([relative(terms) for terms in paper_terms(
+        params, pressure, length, force, fibre_tension, fibre_length, curvature_radius, phi)])
