@@ -220,8 +220,11 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
         if slope > 0.0:
             step = g / slope
             new = x - step
-            # a tiny step ends it, bracketed or not: Newton may close in from one side
-            if _converged(step, x, curvature):
+            # a tiny step ends it, bracketed or not: Newton may close in from one side.
+            # (_converged, inlined: this is the hottest line of the scalar solve)
+            size = step if step >= 0.0 else -step
+            if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
+                                          and curvature * size * size <= _TOLERANCE2 * x):
                 return (new if lo < new < hi else x), _OK
             if not lo < new < hi:
                 new = 0.5 * (lo + hi) if x > 0.0 else _straight_tube_step(g, coeffs, hi)
