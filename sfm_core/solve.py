@@ -50,7 +50,7 @@ _HUMP_FLOOR = 1e-12
 _MODEL_STEP = 1e-4
 #: Relative step below which the array path hands a bracketed point to plain Newton.
 _POLISH_STEP = 1e-4
-_POLISH_ITERATIONS = 8
+_POLISH_ITERATIONS = 12
 #: Grid of the fallback scan for the first cell where G turns positive.
 _SCAN_POINTS = 128
 #: Bisections that locate the top of a hump of G narrower than the scan's grid.
@@ -108,6 +108,18 @@ def _slack_start_scalar(stretch: float) -> float:
     if stretch * phi - math.sin(phi) <= 0.0:
         return phi
     return _taut_angle_scalar(stretch) * (1.0 - 1e-12)
+
+
+def _halley(step, bend):
+    """The Newton step corrected for curvature: step / (1 - step G'' / (2 G')).
+
+    Halley's method with G''/G' (``bend``) taken from the last two iterates: it cuts
+    the overshoot of a Newton step on a strongly convex G (the fibre term) by an order
+    of magnitude, one evaluation fewer on most solves. A correction outside a factor 2
+    is not trusted: the plain step is taken then.
+    """
+    factor = 1.0 - 0.5 * step * bend
+    return step / factor if 0.5 < factor < 2.0 else step
 
 
 def _converged(step, x, curvature):
@@ -216,6 +228,7 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
     model_tried = False
     x = lo
     curvature = math.inf   # |G''/G'|, estimated from the last two iterates
+    bend = 0.0             # G''/G' itself, 0 until there are two iterates
     for _ in range(MAX_ITERATIONS):
         if slope > 0.0:
             step = g / slope
@@ -226,6 +239,7 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
             if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
                                           and curvature * size * size <= _TOLERANCE2 * x):
                 return (new if lo < new < hi else x), _OK
+            new = x - _halley(step, bend)
             if not lo < new < hi:
                 new = 0.5 * (lo + hi) if x > 0.0 else _straight_tube_step(g, coeffs, hi)
         elif x == 0.0:
@@ -243,14 +257,15 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
             if cell is None:
                 return _NAN, Status.NO_EQUILIBRIUM
             lo, hi, g, slope = cell
-            x, curvature = hi, math.inf
+            x, curvature, bend = hi, math.inf, 0.0
             bracketed = seen_positive = True
             continue
         else:
             new = 0.5 * (lo + hi)
         new_g, new_slope = _evaluate_scalar(new, coeffs)
         if x > 0.0 and new != x and new_slope != 0.0:
-            curvature = abs((new_slope - slope) / ((new - x) * new_slope))
+            bend = (new_slope - slope) / ((new - x) * new_slope)
+            curvature = abs(bend)
         x, g, slope = new, new_g, new_slope
         if g > 0.0:
             hi = x
@@ -488,12 +503,18 @@ def _scan_array(coeffs, lo):
     return found, a, b, g_b, slope_b
 
 
+def _halley_array(step, bend):
+    """:func:`_halley` over arrays."""
+    factor = 1.0 - 0.5 * step * bend
+    return np.where((factor > 0.5) & (factor < 2.0), step / factor, step)
+
+
 def _polish_array(x, coeffs, previous_slope, previous_x):
-    """Newton steps from ``x`` (already one step from ``previous_x``) to convergence.
+    """Halley-Newton steps from ``x`` (one step from ``previous_x``) to convergence.
 
     For points bracketed and within ``_POLISH_STEP`` of the root, where every further
-    Newton step is inside the bracket and quadratically convergent: the same iterates as
-    the full loop, without its bookkeeping. Returns ``(phi, status)``.
+    step is inside the bracket and converges fast: the same iterates as the full loop
+    (and the scalar path), without their bookkeeping. Returns ``(phi, status)``.
     """
     phi = np.full(x.size, np.nan)
     status = np.full(x.size, Status.NOT_CONVERGED, dtype=np.int8)
@@ -501,7 +522,8 @@ def _polish_array(x, coeffs, previous_slope, previous_x):
     for _ in range(_POLISH_ITERATIONS):
         g, slope = _evaluate_array(x, coeffs)
         with np.errstate(divide='ignore', invalid='ignore'):
-            curvature = np.abs((slope - previous_slope) / ((x - previous_x) * slope))
+            bend = (slope - previous_slope) / ((x - previous_x) * slope)
+            curvature = np.abs(bend)
             step = g / slope
             size = np.abs(step)
             done = (slope > 0.0) & ((size <= _TOLERANCE * x) | (g == 0.0) | (
@@ -513,7 +535,8 @@ def _polish_array(x, coeffs, previous_slope, previous_x):
             break
         active, coeffs = active[keep], _take(coeffs, keep)
         previous_slope, previous_x = slope[keep], x[keep]
-        x = x[keep] - step[keep]
+        with np.errstate(invalid='ignore'):
+            x = x[keep] - _halley_array(step[keep], bend[keep])
     return phi, status
 
 
@@ -545,6 +568,7 @@ def _solve_phi_array(coeffs, below_membrane):
     scanned = np.zeros(active.size, dtype=bool)       # the scan done
     model_tried = np.zeros(active.size, dtype=bool)
     curvature = np.full(active.size, np.inf)
+    bend = np.zeros(active.size)
     for _ in range(MAX_ITERATIONS):
         if not active.size:
             break
@@ -557,16 +581,23 @@ def _solve_phi_array(coeffs, below_membrane):
                 (size <= _LOCAL_STEP * x) & (curvature * size * size <= _TOLERANCE2 * x)))
         inside = (lo < newton) & (newton < hi)
         result = np.where(inside, newton, x)
-        # bracketed and in Newton's quadratic regime: the rest is plain Newton steps,
+        with np.errstate(invalid='ignore'):
+            proposal = x - _halley_array(step, bend)
+        inside = (lo < proposal) & (proposal < hi)
+        # bracketed and in Newton's quadratic regime: the rest is plain (Halley) steps,
         # which the lean loop of _polish_array takes at a third of the cost
-        handoff = np.flatnonzero(~done & rising & inside & bracketed
-                                 & (size <= _POLISH_STEP * x))
+        # (a small step alone is not enough: near the pole of G at pi a Newton step
+        # is small but shrinks only by half each time; curvature * step tells)
+        with np.errstate(invalid='ignore'):
+            handoff = np.flatnonzero(~done & rising & inside & bracketed
+                                     & (size <= _POLISH_STEP * x)
+                                     & (curvature * size <= _POLISH_STEP))
         if handoff.size:
             phi[active[handoff]], status[active[handoff]] = _polish_array(
-                newton[handoff], _take(c, handoff), slope[handoff], x[handoff])
+                proposal[handoff], _take(c, handoff), slope[handoff], x[handoff])
             done[handoff] = True
             result[handoff] = phi[active[handoff]]
-        new = np.where(rising & inside, newton, 0.5 * (lo + hi))
+        new = np.where(rising & inside, proposal, 0.5 * (lo + hi))
         at_zero = (x == 0.0) & ~(rising & inside)
         if at_zero.any():
             new[at_zero] = np.minimum(np.cbrt(-6.0 * g[at_zero] / fibre[at_zero]),
@@ -588,7 +619,7 @@ def _solve_phi_array(coeffs, below_membrane):
             hit = scan[found]
             lo[hit], hi[hit], x[hit], g[hit], slope[hit] = (a[found], b[found], b[found],
                                                             g_b[found], slope_b[found])
-            bracketed[hit], seen[hit], curvature[hit] = True, True, np.inf
+            bracketed[hit], seen[hit], curvature[hit], bend[hit] = True, True, np.inf, 0.0
             status[active[scan[~found]]] = Status.NO_EQUILIBRIUM
         moving = np.ones(active.size, dtype=bool)
         moving[scan] = False                   # scanned points start afresh next pass
@@ -602,9 +633,10 @@ def _solve_phi_array(coeffs, below_membrane):
         x_old, slope_old = x[index], slope[index]
         dx = new[index] - x_old
         with np.errstate(divide='ignore', invalid='ignore'):
-            estimate = np.abs((new_slope - slope_old) / (dx * new_slope))
+            estimate = (new_slope - slope_old) / (dx * new_slope)
         update = (x_old > 0.0) & (dx != 0.0) & (new_slope != 0.0)
-        curvature[index[update]] = estimate[update]
+        bend[index[update]] = estimate[update]
+        curvature[index[update]] = np.abs(estimate[update])
         x[index], g[index], slope[index] = new[index], new_g, new_slope
         positive = moving.copy()
         positive[index] = new_g > 0.0
@@ -628,8 +660,8 @@ def _solve_phi_array(coeffs, below_membrane):
             continue
         keep = _indices(keep)
         active, c, fibre = active[keep], _take(c, keep), fibre[keep]
-        x, lo, hi, g, slope, bracketed, curvature, scanned, seen, model_tried = (
-            v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, scanned, seen,
+        x, lo, hi, g, slope, bracketed, curvature, bend, scanned, seen, model_tried = (
+            v[keep] for v in (x, lo, hi, g, slope, bracketed, curvature, bend, scanned, seen,
                               model_tried))
     return phi, status
 
