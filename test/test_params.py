@@ -86,3 +86,11 @@ def test_every_spec_has_unit_symbol_and_a_nonempty_range():
     for spec in PARAMETER_SPECS:
         assert spec.unit and spec.symbol and spec.description
         assert 0 < spec.minimum < spec.maximum
+
+
+def test_the_package_docstring_example_is_true():
+    import doctest
+
+    import sfm_core
+    result = doctest.testmod(sfm_core)
+    assert result.attempted > 0 and result.failed == 0
