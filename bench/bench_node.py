@@ -177,10 +177,11 @@ def main():
         if service:
             print(f'{"":>12}  inverse_pressure service round trip p50 / p99: '
                   f'{service[0]:.3f} / {service[1]:.3f} ms')
-    (m50, m99), _ = results['muscle_node'][0]
-    (r50, r99), _ = results['relay'][0]
-    print(f'muscle_node / relay, pressure->force: p50 x{m50 / r50:.2f}, p99 x{m99 / r99:.2f} '
-          '(target <= 1.3)')
+    for index, name in ((0, 'pressure->force'), (1, 'force_target->pressure_command')):
+        (m50, m99), _ = results['muscle_node'][index]
+        (r50, r99), _ = results['relay'][index]
+        print(f'muscle_node / relay, {name}: p50 x{m50 / r50:.2f}, p99 x{m99 / r99:.2f} '
+              '(target <= 1.3)')
 
 
 if __name__ == '__main__':
