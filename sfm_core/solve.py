@@ -340,6 +340,7 @@ def _inverse_scalar(params, target, length, max_pressure):
     x, hi, cap, bracketed = lo, _UPPER, _UPPER, False
     h, slope = force - target, force_slope
     curvature = math.inf       # |H''/H'|, estimated from the last two iterates
+    bend = 0.0                 # H''/H' itself, 0 until there are two iterates
     for _ in range(MAX_ITERATIONS):
         step = h / slope if slope > 0.0 else _NAN
         # a tiny step ends it, bracketed or not: Newton may close in from one side
@@ -349,7 +350,7 @@ def _inverse_scalar(params, target, length, max_pressure):
                 x, pressure = x - step, pressure - pressure_slope * step
             break
         upper = hi if bracketed else cap
-        newton = x - step
+        newton = x - _halley(step, bend)
         if lo < newton < upper and (bracketed or cap == _UPPER):
             new = newton
         elif x == 0.0:
@@ -359,7 +360,8 @@ def _inverse_scalar(params, target, length, max_pressure):
         pressure, pressure_slope, force, new_slope = _branch_scalar(new, curve, length,
                                                                     params)
         if x > 0.0 and new != x and new_slope != 0.0:
-            curvature = abs((new_slope - slope) / ((new - x) * new_slope))
+            bend = (new_slope - slope) / ((new - x) * new_slope)
+            curvature = abs(bend)
         x, h, slope = new, force - target, new_slope
         if pressure_slope <= 0.0:
             cap = x            # past the peak pressure: off the physical branch
@@ -749,6 +751,7 @@ def _inverse_array(params, target, length, max_pressure):
     cap = hi.copy()
     bracketed = np.zeros(active.size, dtype=bool)
     curvature = np.full(active.size, np.inf)
+    bend = np.zeros(active.size)
     pressure, pressure_slope = start_pressure[active], start_pressure_slope[active]
     found = np.full(n, np.nan)                       # the pressure of each solved point
     for _ in range(MAX_ITERATIONS):
@@ -768,14 +771,17 @@ def _inverse_array(params, target, length, max_pressure):
                                        pressure)[done]
         status[active[done]] = Status.OK
         upper = np.where(bracketed, hi, cap)
-        use_newton = (lo < newton) & (newton < upper) & (bracketed | (cap == _UPPER))
-        new = np.where(use_newton, newton,
+        with np.errstate(invalid='ignore'):
+            proposal = x - _halley_array(step, bend)
+        use_newton = (lo < proposal) & (proposal < upper) & (bracketed | (cap == _UPPER))
+        new = np.where(use_newton, proposal,
                        np.where(x == 0.0, np.minimum(1e-3, 0.5 * upper), 0.5 * (lo + upper)))
         pressure, pressure_slope, force, new_slope = _branch_array(new, curve_a, l_a, params)
         with np.errstate(divide='ignore', invalid='ignore'):
-            estimate = np.abs((new_slope - slope) / ((new - x) * new_slope))
+            estimate = (new_slope - slope) / ((new - x) * new_slope)
         update = (x > 0.0) & (new != x) & (new_slope != 0.0)
-        curvature = np.where(update, estimate, curvature)
+        bend = np.where(update, estimate, bend)
+        curvature = np.where(update, np.abs(estimate), curvature)
         x, h, slope = new, force - tgt, new_slope
         past_peak = pressure_slope <= 0.0
         positive = ~past_peak & (h > 0.0)
@@ -793,9 +799,9 @@ def _inverse_array(params, target, length, max_pressure):
         status[active[(too_high & ~done & ~converged) | no_root]] = Status.UNREACHABLE
         keep = _indices(~(done | converged | too_high | no_root))
         active, curve_a = active[keep], _take(curve_a, keep)
-        tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed, curvature, pressure, \
+        tgt, l_a, p_max, x, lo, hi, cap, h, slope, bracketed, curvature, bend, pressure, \
             pressure_slope = (v[keep] for v in (tgt, l_a, p_max, x, lo, hi, cap, h, slope,
-                                                bracketed, curvature, pressure,
+                                                bracketed, curvature, bend, pressure,
                                                 pressure_slope))
     solved = np.flatnonzero(status == Status.OK)
     if solved.size:
