@@ -14,15 +14,19 @@ the one reached continuously from the straight tube. With g0 = G(0+) = K_r - p r
 1. g0 >= 0 (p at or below the inflation pressure): G > 0 wherever the fibres are taut,
    so no barrel with taut fibres exists: ``SLACK``.
 2. For l < l0 the fibres are slack up to phi0, where phi0 / sin phi0 = l0 / l (T = 0).
-   G(phi0) >= 0 puts the first root at or below phi0, with T <= 0: ``SLACK``.
-3. Otherwise the root lies above phi0 (above 0 for l >= l0), where G < 0. A Newton
-   iteration from there, kept inside a bracket it narrows as it goes, converges to it
-   from the left. Below p = 2 E s / ri, G(pi-) = +inf and pi closes the bracket. Above
-   it the rubber alone cannot contain the barrel and G falls to -inf near pi, which
-   makes a second, spurious root with fibres stretched many-fold; points where G is
-   negative and falling lie past the hump of G, so they cap the search instead of
-   raising its lower end. A hump that stays below zero means the fibres cannot hold the
-   pressure at this length: ``NO_EQUILIBRIUM``.
+   The search starts at a point at or below phi0 (a series guess of it, where T <= 0);
+   G >= 0 there puts the first root below phi0, with T < 0: ``SLACK``. A first root
+   found between that start and phi0 has T <= 0 and is reported ``SLACK`` too.
+3. Otherwise the root lies above the start (above 0 for l >= l0), where G < 0. Halley
+   steps (Newton corrected by G''/G' of the last two iterates), kept inside a bracket
+   that narrows as they go, converge to it. Below p = 2 E s / ri, G(pi-) = +inf and pi
+   closes the bracket. Above it the rubber alone cannot contain the barrel and G falls
+   to -inf near pi, which makes a second, spurious root with fibres stretched
+   many-fold. Where G is negative and falls, a step cannot tell a dip before the
+   hump of G from its far side: a step to the root of a model with the fibre term
+   exact is tried first, then a scan of (lo, pi) for the first cell where G turns
+   positive, with a search for the top of a hump narrower than the scan's grid. No
+   positive G at all means the fibres cannot hold the pressure: ``NO_EQUILIBRIUM``.
 """
 
 from __future__ import annotations
