@@ -77,14 +77,25 @@ _OK, _SLACK = Status.OK, Status.SLACK
 # scalar path
 # ====================================================================================
 
-def _taut_angle_guess(stretch):
-    """A lower bound of phi0 (sin(phi0) / phi0 = stretch = l / l0 < 1, where T = 0).
+def _taut_angle_guess_squared(stretch):
+    """The square of a lower bound of phi0 (sin(phi0) / phi0 = stretch = l / l0 < 1).
 
-    The inverse of sin(phi)/phi = 1 - phi^2/6 + phi^4/120 to second order: it lies
-    below phi0 by 1e-7 (relative) at 1 % contraction, 7e-4 at 10 %, 2 % at 50 %.
+    The inverse of sin(phi)/phi = 1 - phi^2/6 + phi^4/120 to second order: its root
+    lies below phi0 by 1e-7 (relative) at 1 % contraction, 7e-4 at 10 %, 2 % at 50 %.
+    Plain arithmetic, for floats and arrays alike.
     """
     contraction = 1.0 - stretch
-    return np.minimum(np.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+    return 6.0 * contraction * (1.0 + 0.3 * contraction)
+
+
+def _taut_angle_guess(stretch):
+    """The guess of phi0 over an array of stretches."""
+    return np.minimum(np.sqrt(_taut_angle_guess_squared(stretch)), _UPPER)
+
+
+def _taut_angle_guess_scalar(stretch: float) -> float:
+    """The guess of phi0 for one stretch (math, not numpy: this is the hot path)."""
+    return min(math.sqrt(_taut_angle_guess_squared(stretch)), _UPPER)
 
 
 def _taut_angle_scalar(stretch: float) -> float:
@@ -92,7 +103,7 @@ def _taut_angle_scalar(stretch: float) -> float:
     # h = stretch * phi - sin(phi) is convex on (0, pi), negative, then positive: Newton
     # from the guess (left of the root) overshoots right once, then converges from
     # the right.
-    phi = float(_taut_angle_guess(stretch))
+    phi = _taut_angle_guess_scalar(stretch)
     for _ in range(MAX_ITERATIONS):
         step = (stretch * phi - math.sin(phi)) / (stretch - math.cos(phi))
         phi = min(phi - step, _UPPER)
@@ -107,8 +118,7 @@ def _slack_start_scalar(stretch: float) -> float:
     Any such start serves: a root between it and phi0 is the first root, with T <= 0,
     and the record reports it as slack. The guess is one when T <= 0 there.
     """
-    contraction = 1.0 - stretch
-    phi = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _UPPER)
+    phi = _taut_angle_guess_scalar(stretch)
     if stretch * phi - math.sin(phi) <= 0.0:
         return phi
     return _taut_angle_scalar(stretch) * (1.0 - 1e-12)
