@@ -31,7 +31,11 @@ def test_forward_matches_a_40_digit_solve_of_the_five_equations(prototype, refer
     length = prototype.initial_length * (1 - contraction)
     record = solve_force(prototype, pressure, length)
     if not record.status.has_equilibrium:
-        pytest.skip(f'no equilibrium here ({record.status.label})')
+        # only at the lowest pressure: 0.2 bar cannot tighten contracted fibres, and the
+        # pressure that does at this length is above it
+        assert pressure == 0.2 * BAR and contraction > 0 and record.status is Status.SLACK
+        assert threshold_pressure(prototype, length) > pressure
+        return
     exact = reference(prototype, pressure, length, record.phi)
     for name in FIELDS:
         assert getattr(record, name) == pytest.approx(exact[name], rel=1e-11, abs=1e-9), name
@@ -136,7 +140,10 @@ def test_inverse_after_forward_returns_the_pressure(prototype, pressure, contrac
     length = 0.1 * (1 - contraction)
     forward = solve_force(prototype, pressure, length)
     if not forward.status.pulls:
-        pytest.skip(forward.status.label)
+        # below this length's threshold pressure: no target force maps back to it
+        assert forward.status in (Status.SLACK, Status.NO_PULL)
+        assert threshold_pressure(prototype, length) > pressure
+        return
     inverse = solve_pressure(prototype, forward.force, length)
     assert inverse.status == forward.status
     assert inverse.pressure == pytest.approx(pressure, rel=1e-12)
