@@ -317,3 +317,23 @@ def test_sfm_ros_client_talks_to_the_node(muscle_node, probe, muscle):
                                       '1e5'], capture_output=True, text=True,
                             env=environment, timeout=60)
     assert result.returncode == 1 and 'not available' in result.stderr
+
+
+def test_state_is_stamped_with_the_newest_input(muscle_node, probe):
+    inputs = Inputs(probe)
+    inputs.send(2e5, 0.095)
+    stamp = probe.get_clock().now().to_msg()
+    stamp.sec += 1000                          # unmistakably the message's own stamp
+    reading = FluidPressure(fluid_pressure=2.2e5 + AMBIENT)
+    reading.header.stamp = stamp
+    probe.wait_for(lambda: inputs.states and inputs.states[-1].pressure == 2.2e5,
+                   'the state of the stamped pressure',
+                   again=lambda: inputs.pressure.publish(reading))
+    state = inputs.states[-1]
+    assert (state.header.stamp.sec, state.header.stamp.nanosec) == (stamp.sec,
+                                                                    stamp.nanosec)
+    # a length (Float64 has no stamp) is stamped with its arrival time
+    before = probe.get_clock().now().nanoseconds
+    state = inputs.send_length(0.094)
+    stamped = state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
+    assert before - 10**9 <= stamped <= probe.get_clock().now().nanoseconds
