@@ -33,7 +33,8 @@ from .mckibben import mckibben_force
 from .params import (PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_parameters,
                      load_parameters)
 from .results import Equilibrium, Status
-from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_length, solve_pressure
+from .solve import (DEFAULT_MAX_PRESSURE, input_error, solve_force, solve_length,
+                    solve_pressure)
 
 logger = logging.getLogger('sfm')
 
@@ -145,18 +146,11 @@ def _parameters(args) -> MuscleParameters:
 
 
 def _check_inputs(**inputs: float) -> None:
-    """Refuse inputs no solve can use, naming the value and the range."""
-    rules = {
-        'pressure': ('a finite gauge pressure [Pa]', lambda v: math.isfinite(v)),
-        'length': ('a finite length > 0 [m]', lambda v: math.isfinite(v) and v > 0),
-        'force': ('a finite force >= 0 [N] (a muscle only pulls)',
-                  lambda v: math.isfinite(v) and v >= 0),
-        'max_pressure': ('a finite pressure > 0 [Pa]', lambda v: math.isfinite(v) and v > 0),
-    }
+    """Refuse inputs no solve can use, naming the option, the value and the rule."""
     for name, value in inputs.items():
-        expected, ok = rules[name]
-        if not ok(value):
-            raise UsageError(f'--{name.replace("_", "-")} = {value!r}: expected {expected}')
+        error = input_error(name, value)
+        if error:
+            raise UsageError(f'--{name.replace("_", "-")}{error[len(name):]}')
 
 
 def _json_value(value):

@@ -846,6 +846,33 @@ def _lower_status_array(coeffs):
 # public entry points
 # ====================================================================================
 
+#: What each input of a solve must be: (unit, rule in words, test).
+_INPUT_RULES = {
+    'pressure': ('Pa', 'must be finite', math.isfinite),
+    'length': ('m', 'must be finite and > 0 m', lambda v: math.isfinite(v) and v > 0.0),
+    'force': ('N', 'must be finite and >= 0 N (a muscle only pulls)',
+              lambda v: math.isfinite(v) and v >= 0.0),
+    'max_pressure': ('Pa', 'must be finite and > 0 Pa',
+                     lambda v: math.isfinite(v) and v > 0.0),
+}
+
+
+def input_error(name: str, value: float) -> str | None:
+    """Why ``value`` cannot be the solve input ``name``, or None if it can.
+
+    The rules the solves apply before they give INVALID_INPUT, in words, for faces
+    that must say what is wrong: ``input_error('length', -1.0)`` is
+    ``'length = -1.0 m: must be finite and > 0 m'``.
+
+    Raises
+    ------
+    KeyError
+        For a name that is not one of pressure, length, force, max_pressure.
+    """
+    unit, rule, valid = _INPUT_RULES[name]
+    return None if valid(value) else f'{name} = {value!r} {unit}: {rule}'
+
+
 def _is_scalar(*values) -> bool:
     # type checks first: np.ndim costs about a microsecond a call
     for value in values:

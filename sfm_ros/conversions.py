@@ -16,6 +16,7 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import FluidPressure
 
 from sfm_core import Equilibrium, Status
+from sfm_core.solve import input_error
 from sfm_muscle.msg import MuscleState
 
 #: The accepted values of the node's ``pressure_reference`` parameter.
@@ -43,9 +44,7 @@ def gauge_pressure(reading: float, reference: str, ambient: float) -> Reading:
 
 def measured_length(value: float) -> Reading:
     """A measured length [m], usable when finite and positive."""
-    if not (math.isfinite(value) and value > 0.0):
-        return Reading(value, f'length {value} m must be finite and > 0')
-    return Reading(value, None)
+    return Reading(value, input_error('length', value))
 
 
 def requested_length(value: float, latest: Reading | None) -> Reading:

@@ -33,9 +33,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, load_parameters,
-                      solve_force, solve_pressure)
-from sfm_core.params import parse_value, read_parameter_section
+from sfm_core import (DEFAULT_MAX_PRESSURE, PARAMETER_SPECS, MuscleParameters, Status,
+                      load_parameters, solve_force, solve_pressure)
+from sfm_core.params import SPECS_BY_NAME, parse_value, read_parameter_section
+from sfm_core.solve import input_error
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
@@ -75,7 +76,7 @@ NODE_SETTINGS = (
     Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
     Setting('input_timeout', 1.0,
             'age [s] after which an input counts as stale in the diagnostics', 1e-3, 3600.0),
-    Setting('max_pressure', 1e6,
+    Setting('max_pressure', DEFAULT_MAX_PRESSURE,
             'highest gauge pressure [Pa] the inverse solves may ask for', 1.0, 1e8),
 )
 
@@ -186,7 +187,7 @@ class MuscleNode(Node):
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the whole resulting parameter set is valid."""
         changes = {p.name: p.value for p in parameters}
-        model = {k: v for k, v in changes.items() if any(k == s.name for s in PARAMETER_SPECS)}
+        model = {k: v for k, v in changes.items() if k in SPECS_BY_NAME}
         try:
             self._check_settings(changes)
             if model:
@@ -259,8 +260,9 @@ class MuscleNode(Node):
         length = conversions.requested_length(length, self._length)
         if length.error:
             return None, length.error
-        if not (math.isfinite(force) and force >= 0.0):
-            return None, f'target force {force} N must be finite and >= 0'
+        error = input_error('force', force)
+        if error:
+            return None, f'target {error}'
         record = solve_pressure(self._muscle, force, length.value,
                                 self._setting('max_pressure'))
         if not record.status.has_equilibrium:
