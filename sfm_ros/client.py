@@ -28,6 +28,7 @@ from std_msgs.msg import Float64
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
+from .conversions import pressure_message
 from .muscle_node import OUTPUT_QOS, SENSOR_QOS
 
 TOPIC_TYPES = {'force': Float64, 'state': MuscleState, 'pressure_command': FluidPressure}
@@ -89,11 +90,6 @@ class Client(Node):
         return future.result()
 
 
-def _pressure_message(gauge: float, args) -> FluidPressure:
-    value = gauge + args.ambient if args.reference == 'absolute' else gauge
-    return FluidPressure(fluid_pressure=value)
-
-
 def _echo(client: Client, args) -> None:
     received = []
     client.create_subscription(TOPIC_TYPES[args.topic], client.topic(args.topic),
@@ -118,7 +114,8 @@ def _publish(client: Client, args, pressures) -> None:
     period = 1.0 / args.rate
     for gauge in pressures:
         length_pub.publish(Float64(data=args.length))
-        pressure_pub.publish(_pressure_message(gauge, args))
+        pressure_pub.publish(pressure_message(gauge, args.reference, args.ambient,
+                                              client.get_clock().now().to_msg()))
         end = time.monotonic() + period
         while time.monotonic() < end:
             rclpy.spin_once(client, timeout_sec=max(0.0, end - time.monotonic()))
