@@ -64,6 +64,15 @@ def small_angle_terms_scalar(phi: float, sin_phi: float, cos_phi: float):
     return sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi
 
 
+def phi_minus_sin_scalar(phi: float, sin_phi: float) -> float:
+    """``phi - sin phi`` of a float, accurate at any phi (the last of the three terms)."""
+    if phi < SMALL_ANGLE:
+        phi2 = phi * phi
+        return phi * phi2 * (1 / 6 - phi2 * (1 / 120 - phi2 * (1 / 5040 - phi2 * (
+            1 / 362880 - phi2 / 39916800))))
+    return phi - sin_phi
+
+
 def small_angle_terms_array(phi: np.ndarray, sin_phi: np.ndarray, cos_phi: np.ndarray):
     """The same as :func:`small_angle_terms_scalar`, elementwise over arrays."""
     closed = (sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
@@ -129,11 +138,38 @@ def reduced_equation(phi, sin_phi, cos_phi, terms, coeffs: Coefficients):
     return value, slope
 
 
-def geometry(phi, sin_phi, terms, pressure, length, params: MuscleParameters, tan_half):
+def reduced_equation_scalar(phi: float, coeffs: Coefficients, sin=math.sin, cos=math.cos):
+    """:func:`reduced_equation` at one float angle, sine, cosine and terms included.
+
+    The same arithmetic, in one call: the scalar solves evaluate G three to five times
+    each, and a call and a tuple of terms cost a tenth of an evaluation. The tests hold
+    the two to agree.
+    """
+    rubber, push, cap_stretch, cap_push, fibre, stretch, elongation = coeffs
+    sin_phi, cos_phi = sin(phi), cos(phi)
+    if phi < SMALL_ANGLE:
+        sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = _series(phi, phi * phi)
+    else:
+        sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = (
+            sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
+    inv_sin = 1.0 / sin_phi
+    inv_sin2 = inv_sin * inv_sin
+    a = sin_minus_phi_cos * inv_sin2
+    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin2
+    value = (barrel + cap_stretch * phi * inv_sin - cap_push
+             + fibre * (elongation * phi + phi_minus_sin))
+    slope = (inv_sin * (rubber * phi - 2.0 * cos_phi * barrel) - 2.0 * push
+             + cap_stretch * a + fibre * (stretch - cos_phi))
+    return value, slope
+
+
+def geometry(phi, sin_phi, phi_minus_sin, pressure, length, params: MuscleParameters,
+             tan_half):
     """The other four unknowns at an equilibrium angle, from equations (8), (7), (6), (5).
 
-    ``tan_half`` is tan(phi / 2), passed in like sin and cos so that floats and arrays
-    share this definition.
+    ``phi_minus_sin`` (the last of the small-angle terms) and ``tan_half``,
+    tan(phi / 2), are passed in like sin so that floats and arrays share this
+    definition.
 
     Returns
     -------
@@ -144,7 +180,7 @@ def geometry(phi, sin_phi, terms, pressure, length, params: MuscleParameters, ta
     fibre_length = 2.0 * curvature_radius * phi                           # (7)
     # (6): T = Ef Af (lf / l0 - 1) = Ef Af (l phi / l0 - sin phi) / sin phi
     fibre_stretch = ((length - params.initial_length) / params.initial_length * phi
-                     + terms[2])
+                     + phi_minus_sin)
     fibre_tension = params.fibre_stiffness * fibre_stretch / sin_phi
     # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
     max_radius = params.end_cap_radius + 0.5 * length * tan_half

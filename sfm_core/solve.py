@@ -17,9 +17,12 @@ the one reached continuously from the straight tube. With g0 = G(0+) = K_r - p r
    The search starts at a point at or below phi0 (a series guess of it, where T <= 0);
    G >= 0 there puts the first root below phi0, with T < 0: ``SLACK``. A first root
    found between that start and phi0 has T <= 0 and is reported ``SLACK`` too.
-3. Otherwise the root lies above the start (above 0 for l >= l0), where G < 0. Halley
-   steps (Newton corrected by G''/G' of the last two iterates), kept inside a bracket
-   that narrows as they go, converge to it. Below p = 2 E s / ri, G(pi-) = +inf and pi
+3. Otherwise the root lies above the start (above 0 for l >= l0), where G < 0. The
+   first step goes to the root of a model of G that keeps the fibre term, most of G's
+   curvature, exact (:func:`_fibre_model_step`): within ~1e-4 of the root where the
+   fibres hold the barrel. Halley steps (Newton corrected by G''/G' of the last two
+   iterates), kept inside a bracket that narrows as they go, converge from there:
+   three evaluations of G in all, in the common case. Below p = 2 E s / ri, G(pi-) = +inf and pi
    closes the bracket. Above it the rubber alone cannot contain the barrel and G falls
    to -inf near pi, which makes a second, spurious root with fibres stretched
    many-fold. Where G is negative and falls, a step cannot tell a dip before the
@@ -32,26 +35,29 @@ the one reached continuously from the straight tube. With g0 = G(0+) = K_r - p r
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
-from .equilibrium import (SMALL_ANGLE, Coefficients, coefficients, equilibrium_pressure,
-                          geometry,
-                          reduced_equation, small_angle_terms_array, small_angle_terms_scalar)
+from .equilibrium import (Coefficients, coefficients, equilibrium_pressure,
+                          geometry, phi_minus_sin_scalar, reduced_equation,
+                          reduced_equation_scalar, small_angle_terms_array,
+                          small_angle_terms_scalar)
 from .params import MuscleParameters
 from .results import Equilibrium, Status, Stiffness
 
 #: Iterations allowed before a solve reports ``NOT_CONVERGED``.
 MAX_ITERATIONS = 100
 #: Convergence: the error left after a Newton step, relative to phi.
-_TOLERANCE = 4.0 * np.finfo(float).eps
+_TOLERANCE = 4.0 * sys.float_info.epsilon     # a float: numpy scalars are slow in loops
 #: A hump of the inverse's pressure curve pinned to this relative width without
 #: reaching the target counts as unreachable: bisection gets there in ~30 steps.
 _HUMP_WIDTH = 1e-9
 #: ... or to this absolute width [rad].
 _HUMP_FLOOR = 1e-12
-#: The fibre-model step (below) needs only this relative accuracy: it is a start.
-_MODEL_STEP = 1e-4
+#: The fibre-model step (below) is solved to this relative accuracy (twice the error
+#: left): it is a start.
+_MODEL_STEP = 2e-6
 #: Relative step below which the array path hands a bracketed point to plain Newton.
 _POLISH_STEP = 1e-4
 _POLISH_ITERATIONS = 12
@@ -66,6 +72,7 @@ _UPPER = math.pi - _PI_MARGIN
 DEFAULT_MAX_PRESSURE = 1.0e6
 
 _NAN = math.nan
+_INF = math.inf
 _TOLERANCE2 = 2.0 * _TOLERANCE
 #: Steps below this (relative) count as local for the curvature-based stop.
 _LOCAL_STEP = 1e-6
@@ -118,8 +125,8 @@ def _slack_start_scalar(stretch: float) -> float:
     Any such start serves: a root between it and phi0 is the first root, with T <= 0,
     and the record reports it as slack. The guess is one when T <= 0 there.
     """
-    phi = _taut_angle_guess_scalar(stretch)
-    if stretch * phi - math.sin(phi) <= 0.0:
+    phi = math.sqrt(_taut_angle_guess_squared(stretch))
+    if phi < _UPPER and stretch * phi - math.sin(phi) <= 0.0:
         return phi
     return _taut_angle_scalar(stretch) * (1.0 - 1e-12)
 
@@ -148,22 +155,15 @@ def _converged(step, x, curvature):
                                       and curvature * size * size <= _TOLERANCE2 * x)
 
 
-def _evaluate_scalar(phi, coeffs, sin=math.sin, cos=math.cos):
-    sin_phi, cos_phi = sin(phi), cos(phi)
-    # small_angle_terms_scalar, with its common branch inlined (this is the hot path)
-    terms = ((sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
-             if phi >= SMALL_ANGLE else small_angle_terms_scalar(phi, sin_phi, cos_phi))
-    return reduced_equation(phi, sin_phi, cos_phi, terms, coeffs)
-
-
 def _lower_end_scalar(coeffs):
     """Steps 1 and 2 of the module doc: ``(status, lo, G(lo), G'(lo))``."""
     g0 = coeffs.cap_stretch - coeffs.cap_push
     if g0 >= 0.0:
         return _SLACK, 0.0, g0, 0.0
-    if coeffs.stretch < 1.0:
-        lo = _slack_start_scalar(coeffs.stretch)
-        g, slope = _evaluate_scalar(lo, coeffs)
+    stretch = coeffs.stretch
+    if stretch < 1.0:
+        lo = _slack_start_scalar(stretch)
+        g, slope = reduced_equation_scalar(lo, coeffs)
         return (_SLACK if g >= 0.0 else _OK), lo, g, slope
     # G(0+) and G'(0+) from the series a ~ phi/3, d ~ 2 phi/3, l phi/l0 - sin phi ~
     # (l/l0 - 1) phi; at l = l0 the fibre term is cubic and this slope may be small.
@@ -183,7 +183,7 @@ def _scan_scalar(coeffs, lo):
     best_x, best_g = lo, -math.inf
     for k in range(1, _SCAN_POINTS + 1):
         x = lo + width * k
-        g, slope = _evaluate_scalar(x, coeffs)
+        g, slope = reduced_equation_scalar(x, coeffs)
         if g > 0.0:
             return x - width, x, g, slope
         if g > best_g:
@@ -192,38 +192,67 @@ def _scan_scalar(coeffs, lo):
     left, right = a, b
     for _ in range(_HUMP_BISECTIONS):
         middle = 0.5 * (left + right)
-        if _evaluate_scalar(middle, coeffs)[1] > 0.0:
+        if reduced_equation_scalar(middle, coeffs)[1] > 0.0:
             left = middle
         else:
             right = middle
     if left <= lo:         # G falls from lo on: no hump at all
         return None
-    g, slope = _evaluate_scalar(left, coeffs)
+    g, slope = reduced_equation_scalar(left, coeffs)
     return (a, left, g, slope) if g > 0.0 else None
 
 
 def _fibre_model_step(x, g, slope, fibre, hi):
-    """A step from a point where G < 0 and falls: the root of G with Q linearised.
+    """A step from x (where G < 0) to the root of G with Q linearised, NaN if none < hi.
 
     G = Q + K (l phi / l0 - sin phi) with K = ``fibre``: the fibre term is known
-    exactly and convex, and it is what turns G up after a dip. The model keeps it and
-    replaces the rubber and pressure terms Q by their tangent at x:
-    m(phi) = g + C (phi - x) - K (sin phi - sin x), C = G'(x) + K cos x; convex, with
-    m(x) = g < 0, so one root lies right of x, found by Newton from the right.
-    Returns NaN where the model has no root below ``hi``.
+    exactly, convex, and where the fibres hold the barrel it is most of G's curvature.
+    The model keeps it and replaces the rubber and pressure terms Q by their tangent
+    at x: m(phi) = g + C (phi - x) - K (sin phi - sin x), C = G'(x) + K cos x; convex,
+    with m(x) = g < 0, so one root lies right of x (below ``hi`` if m(hi) > 0).
+
+    It serves twice: as the first step of every solve, where G rises
+    (:func:`_rising_model_step`), and from a point where G falls, where the fibre term
+    is what turns G up after a dip; there Newton from ``hi`` converges monotonically
+    to the root of the convex m.
     """
-    c = slope + fibre * math.cos(x)
-    sin_x = math.sin(x)
+    sin_x, cos_x = math.sin(x), math.cos(x)
+    if slope > 0.0:
+        phi = _rising_model_step(x, g, slope, fibre, sin_x, cos_x)
+        return phi if phi < hi else _NAN
+    c = slope + fibre * cos_x
     phi = hi
     for _ in range(MAX_ITERATIONS):
-        m = g + c * (phi - x) - fibre * (math.sin(phi) - sin_x)
+        sin_phi = math.sin(phi)
+        m = g + c * (phi - x) - fibre * (sin_phi - sin_x)
         if m <= 0.0:
+            # at hi: no root below it; elsewhere rounding at the root itself
             return phi if phi < hi else _NAN
-        step = m / (c - fibre * math.cos(phi))
+        model_slope = c - fibre * math.cos(phi)
+        step = m / model_slope
         phi -= step
-        if step <= _MODEL_STEP * phi:
+        # Newton leaves m'' / (2 m') step^2 (m'' = K sin phi): far below the model's
+        # own error (~1e-4) once below _MODEL_STEP; it is a start, not the root
+        if fibre * sin_phi * step * step <= _MODEL_STEP * model_slope * phi:
             return phi
     return phi
+
+
+def _rising_model_step(x, g, slope, fibre, sin_x, cos_x, sqrt=math.sqrt):
+    """The fibre model's root from x where G < 0 < G', from its Taylor polynomial.
+
+    m(x + d) = g + G' d + K sin(x) d^2 / 2 + K cos(x) d^3 / 6 + O(K d^4): the root of
+    the quadratic (in the form without cancellation: g < 0, so the square root exceeds
+    G'), then one Newton step on the cubic. No trigonometry beyond x's own; over the
+    working range it lands as close to the root of G as m's exact root does (median
+    2e-5, 90 % within 3e-4, relative): the rest of G's curvature, not the series,
+    limits it. Plain arithmetic, for floats and (with ``sqrt=np.sqrt``) arrays alike.
+    """
+    half_curvature = 0.5 * fibre * sin_x
+    sixth_torsion = fibre * cos_x / 6.0
+    d = -2.0 * g / (slope + sqrt(slope * slope - 4.0 * g * half_curvature))
+    cubic = g + d * (slope + d * (half_curvature + d * sixth_torsion))
+    return x + d - cubic / (slope + d * (2.0 * half_curvature + 3.0 * d * sixth_torsion))
 
 
 def _straight_tube_step(g0, coeffs, hi):
@@ -236,15 +265,59 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
     status, lo, g, slope = _lower_end_scalar(coeffs)
     if status is not _OK:
         return _NAN, status
+    return _search_scalar(coeffs, below_membrane, lo, g, slope,
+                          _fibre_model_step(lo, g, slope, coeffs.fibre, _UPPER))
+
+
+def _polish_scalar(coeffs, lo, lo_slope, x):
+    """The search's Halley steps from the model's root ``x``; NaN where it must decide.
+
+    From a lower end ``lo`` at which G < 0 < G' (``lo_slope``), as long as each step
+    lands inside the bracket and G rises where it lands: the steps the search takes,
+    without the bookkeeping of its other cases.
+    """
+    hi = _UPPER
+    previous_x, previous_slope = lo, lo_slope
+    for _ in range(_POLISH_ITERATIONS):
+        g, slope = reduced_equation_scalar(x, coeffs)
+        if not slope > 0.0:
+            return _NAN
+        if g > 0.0:
+            hi = x
+        else:
+            lo = x
+        step = g / slope
+        # G''/G' from the last two iterates, as in the search
+        bend = (slope - previous_slope) / ((x - previous_x) * slope)
+        size = step if step >= 0.0 else -step
+        # _converged, inlined (with |bend| as the curvature)
+        if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
+                                      and abs(bend) * size * size <= _TOLERANCE2 * x):
+            new = x - step
+            return new if lo < new < hi else x
+        factor = 1.0 - 0.5 * step * bend
+        new = x - (step / factor if 0.5 < factor < 2.0 else step)
+        if not lo < new < hi:
+            return _NAN
+        previous_x, previous_slope, x = x, slope, new
+    return _NAN
+
+
+def _search_scalar(coeffs, below_membrane, lo, g, slope, pending):
+    """The full search of step 3 from the lower end, with brackets, model and scan."""
     # hi: a point where G > 0; below the membrane pressure pi is one (G(pi-) = +inf)
     hi, bracketed = _UPPER, below_membrane
     seen_positive = scanned = False    # a point with G > 0 found; the scan done
-    model_tried = False
+    # The first step is to the root of the fibre model (``pending``). Where G falls at
+    # lo this is the falling case's model step below, tried already.
+    model_tried = slope <= 0.0
     x = lo
     curvature = math.inf   # |G''/G'|, estimated from the last two iterates
     bend = 0.0             # G''/G' itself, 0 until there are two iterates
     for _ in range(MAX_ITERATIONS):
-        if slope > 0.0:
+        if lo < pending < hi:
+            new, pending = pending, _NAN
+        elif slope > 0.0:
             step = g / slope
             new = x - step
             # a tiny step ends it, bracketed or not: Newton may close in from one side.
@@ -253,7 +326,9 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
             if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
                                           and curvature * size * size <= _TOLERANCE2 * x):
                 return (new if lo < new < hi else x), _OK
-            new = x - _halley(step, bend)
+            # _halley, inlined
+            factor = 1.0 - 0.5 * step * bend
+            new = x - (step / factor if 0.5 < factor < 2.0 else step)
             if not lo < new < hi:
                 new = 0.5 * (lo + hi) if x > 0.0 else _straight_tube_step(g, coeffs, hi)
         elif x == 0.0:
@@ -276,7 +351,7 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
             continue
         else:
             new = 0.5 * (lo + hi)
-        new_g, new_slope = _evaluate_scalar(new, coeffs)
+        new_g, new_slope = reduced_equation_scalar(new, coeffs)
         if x > 0.0 and new != x and new_slope != 0.0:
             bend = (new_slope - slope) / ((new - x) * new_slope)
             curvature = abs(bend)
@@ -298,27 +373,51 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
 def _record_scalar(params, pressure, length, phi, status) -> Equilibrium:
     """The result record at an equilibrium angle, with the status it earns."""
     contraction = (params.initial_length - length) / params.initial_length
-    if status is not Status.OK:
-        return Equilibrium(_NAN, pressure, length, contraction, _NAN, _NAN, _NAN, _NAN,
-                           _NAN, _NAN, status)
-    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
-    radius, fibre_length, tension, force, max_radius, strain = geometry(
-        phi, sin_phi, small_angle_terms_scalar(phi, sin_phi, cos_phi), pressure, length,
-        params, math.tan(0.5 * phi))
-    if tension <= 0.0:
-        return _record_scalar(params, pressure, length, _NAN, Status.SLACK)
-    if force <= 0.0:
-        status = Status.NO_PULL
-    elif strain > params.max_strain:
-        status = Status.STRAIN_LIMIT
-    return Equilibrium(force, pressure, length, contraction, phi, radius, fibre_length,
-                       tension, max_radius, strain, status)
+    if status is _OK:
+        sin_phi = math.sin(phi)
+        radius, fibre_length, tension, force, max_radius, strain = geometry(
+            phi, sin_phi, phi_minus_sin_scalar(phi, sin_phi), pressure, length, params,
+            math.tan(0.5 * phi))
+        if tension > 0.0:
+            if force <= 0.0:
+                status = Status.NO_PULL
+            elif strain > params.max_strain:
+                status = Status.STRAIN_LIMIT
+            # tuple.__new__: the named tuple's own __new__ costs a microsecond more
+            return tuple.__new__(Equilibrium, (
+                force, pressure, length, contraction, phi, radius, fibre_length, tension,
+                max_radius, strain, status))
+        status = _SLACK
+    return tuple.__new__(Equilibrium, (_NAN, pressure, length, contraction, _NAN, _NAN,
+                                       _NAN, _NAN, _NAN, _NAN, status))
 
 
 def _forward_scalar(params: MuscleParameters, pressure: float, length: float):
-    if not (math.isfinite(pressure) and math.isfinite(length) and length > 0.0):
+    """One forward solve: the common case in three evaluations of G, the rest searched.
+
+    The common case: a contracted muscle whose fibres hold the barrel, where G < 0 <
+    G' at the lower end. The fibre model's root (:func:`_rising_model_step`) lands
+    within ~1e-4 of the root, one Halley step within ~1e-9 and the next step is below
+    the tolerance. This takes those steps with no more than they need; anything else
+    starts :func:`_solve_phi_scalar` afresh, which takes the same steps with the full
+    bookkeeping (the tests hold the two to agree).
+    """
+    # comparisons, not math.isfinite: NaN fails them too, and they cost less than calls
+    if not (-_INF < pressure < _INF and 0.0 < length < _INF):
         return _record_scalar(params, pressure, length, _NAN, Status.INVALID_INPUT)
     coeffs = coefficients(params, pressure, length)
+    stretch = coeffs.stretch
+    if coeffs.cap_stretch < coeffs.cap_push and stretch < 1.0:
+        # _lower_end_scalar's contracted case, where the series guess is a slack start
+        lo = math.sqrt(_taut_angle_guess_squared(stretch))
+        sin_lo = math.sin(lo)
+        if lo < _UPPER and stretch * lo - sin_lo <= 0.0:
+            g, slope = reduced_equation_scalar(lo, coeffs)
+            if g < 0.0 < slope:
+                phi = _polish_scalar(coeffs, lo, slope, _rising_model_step(
+                    lo, g, slope, coeffs.fibre, sin_lo, math.cos(lo)))
+                if phi == phi:
+                    return _record_scalar(params, pressure, length, phi, _OK)
     phi, status = _solve_phi_scalar(coeffs, pressure < params.membrane_pressure)
     return _record_scalar(params, pressure, length, phi, status)
 
@@ -585,6 +684,16 @@ def _solve_phi_array(coeffs, below_membrane):
     model_tried = np.zeros(active.size, dtype=bool)
     curvature = np.full(active.size, np.inf)
     bend = np.zeros(active.size)
+    # the first step where G rises: to the fibre model's root, as in the scalar search
+    # (where it falls the loop's falling case takes the same model step)
+    model_first = slope > 0.0
+    pending = np.full(active.size, np.nan)
+    if model_first.any():
+        r = np.flatnonzero(model_first)
+        sin_lo, cos_lo, _ = _trig_array(lo[r])
+        pending[r] = _rising_model_step(lo[r], g[r], slope[r], fibre[r], sin_lo, cos_lo,
+                                        np.sqrt)
+        model_first &= (lo < pending) & (pending < hi)
     for _ in range(MAX_ITERATIONS):
         if not active.size:
             break
@@ -593,7 +702,7 @@ def _solve_phi_array(coeffs, below_membrane):
             step = np.where(rising, g / slope, np.nan)
             newton = x - step
             size = np.abs(step)
-            done = rising & ((size <= _TOLERANCE * x) | (
+            done = rising & ~model_first & ((size <= _TOLERANCE * x) | (
                 (size <= _LOCAL_STEP * x) & (curvature * size * size <= _TOLERANCE2 * x)))
         inside = (lo < newton) & (newton < hi)
         result = np.where(inside, newton, x)
@@ -605,7 +714,7 @@ def _solve_phi_array(coeffs, below_membrane):
         # (a small step alone is not enough: near the pole of G at pi a Newton step
         # is small but shrinks only by half each time; curvature * step tells)
         with np.errstate(invalid='ignore'):
-            handoff = np.flatnonzero(~done & rising & inside & bracketed
+            handoff = np.flatnonzero(~done & rising & inside & bracketed & ~model_first
                                      & (size <= _POLISH_STEP * x)
                                      & (curvature * size <= _POLISH_STEP))
         if handoff.size:
@@ -637,6 +746,9 @@ def _solve_phi_array(coeffs, below_membrane):
                                                             g_b[found], slope_b[found])
             bracketed[hit], seen[hit], curvature[hit], bend[hit] = True, True, np.inf, 0.0
             status[active[scan[~found]]] = Status.NO_EQUILIBRIUM
+        if model_first is not np.False_:
+            new = np.where(model_first, pending, new)
+            model_first = np.False_           # (a scalar: it broadcasts as the arrays shrink)
         moving = np.ones(active.size, dtype=bool)
         moving[scan] = False                   # scanned points start afresh next pass
         moving &= ~done
@@ -690,7 +802,7 @@ def _record_array(params, pressure, length, phi, status) -> Equilibrium:
         x, l_s, p_s = phi[solved], length[solved], pressure[solved]
         sin_phi, cos_phi, tan_half = _trig_array(x)
         for out, value in zip(values, geometry(
-                x, sin_phi, small_angle_terms_array(x, sin_phi, cos_phi), p_s, l_s,
+                x, sin_phi, small_angle_terms_array(x, sin_phi, cos_phi)[2], p_s, l_s,
                 params, tan_half)):
             out[solved] = value
     radius, fibre_length, tension, force, max_radius, strain = values
@@ -909,6 +1021,8 @@ def solve_force(params: MuscleParameters, pressure, length) -> Equilibrium:
         ``length <= 0`` give INVALID_INPUT (no exception), so one bad point of an array
         does not spoil the others.
     """
+    if type(pressure) is float and type(length) is float:     # the hot path: one check
+        return _forward_scalar(params, pressure, length)
     if _is_scalar(pressure, length):
         return _forward_scalar(params, float(pressure), float(length))
     shape, (p, lengths) = _as_arrays(pressure, length)

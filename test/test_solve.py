@@ -10,7 +10,9 @@ from hypothesis import strategies as st
 
 from sfm_core import (Status, solve_force, solve_length, solve_pressure, stiffness,
                       threshold_pressure)
-from sfm_core.equilibrium import residuals
+from sfm_core.equilibrium import (coefficients, reduced_equation, reduced_equation_scalar,
+                                  residuals, small_angle_terms_array)
+from sfm_core.solve import _solve_phi_scalar
 
 BAR = 1e5
 FIELDS = ('force', 'fibre_tension', 'fibre_length', 'curvature_radius', 'phi')
@@ -212,6 +214,21 @@ def test_stiffness_matches_finite_differences(prototype, pressure, length):
 
 # -- arrays -------------------------------------------------------------------------
 
+@pytest.mark.parametrize('pressure, length', [(3 * BAR, 0.095), (0.5 * BAR, 0.1),
+                                              (8 * BAR, 0.07), (2 * BAR, 0.103)])
+def test_the_scalar_reduced_equation_is_the_array_one(prototype, pressure, length):
+    phi = np.concatenate([np.geomspace(1e-6, 0.1, 40), np.linspace(0.1, 3.1, 200)])
+    sin, cos = np.sin(phi), np.cos(phi)
+    coeffs = coefficients(prototype, pressure, length)
+    value, slope = reduced_equation(phi, sin, cos, small_angle_terms_array(phi, sin, cos),
+                                    coeffs)
+    for i, x in enumerate(phi):
+        one = reduced_equation_scalar(float(x), coeffs)
+        scale = coeffs.fibre + coeffs.rubber + coeffs.push + coeffs.cap_push
+        np.testing.assert_allclose(one, (value[i], slope[i]), rtol=1e-14,
+                                   atol=1e-15 * scale / math.sin(x) ** 2)
+
+
 def test_array_and_scalar_calls_agree(prototype):
     rng = np.random.default_rng(7)
     pressures = rng.uniform(-0.2, 8, 400) * BAR
@@ -296,6 +313,14 @@ def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual
     assert record.status is not Status.NOT_CONVERGED
     batch = solve_force(params, np.array([pressure]), np.array([length]))
     assert batch.status[0] == record.status
+    # the scalar fast path and the full search take the same steps
+    coeffs = coefficients(params, pressure, length)
+    searched, status = _solve_phi_scalar(coeffs, pressure < params.membrane_pressure)
+    if record.status.has_equilibrium:
+        assert status is Status.OK
+        np.testing.assert_allclose(searched, record.phi, rtol=1e-14)
+    elif record.status is not Status.INVALID_INPUT:
+        assert status is record.status or status is Status.OK
     # both paths stop at G's rounding floor, which here can reach 1e-13 in phi
     np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-12)
     scan = first_root_by_scan(params, pressure, length)
@@ -335,7 +360,6 @@ def test_inverse_terminates_and_round_trips(prototype, m, target, contraction):
 @pytest.mark.parametrize('phi', [0.6, 0.65, 0.8, 1.0])
 def test_equilibrium_curve_is_the_forward_problem_read_backwards(prototype, phi):
     # the inverse solve walks along p(phi), F(phi) of a length, with these derivatives
-    from sfm_core.equilibrium import coefficients
     from sfm_core.solve import _branch_scalar
     length = 0.095                   # phi0 = 0.552: these angles have taut fibres
     curve = coefficients(prototype, 0.0, length)
