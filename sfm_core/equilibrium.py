@@ -43,10 +43,14 @@ from .params import MuscleParameters
 # from their Taylor series: the closed forms lose about 2 log10(1/phi) digits there, the
 # series (to phi^11) are exact to rounding for phi < 0.1.
 SMALL_ANGLE = 0.1
+_PI = math.pi
 
 
-def _series(phi, phi2):
-    """Taylor series of (sin - phi cos, phi - sin cos, phi - sin) for small phi."""
+def small_angle_series(phi, phi2):
+    """Taylor series of (sin - phi cos, phi - sin cos, phi - sin) at small phi (phi2 = phi^2).
+
+    Exact to rounding for phi < ``SMALL_ANGLE``.
+    """
     phi3 = phi * phi2
     sin_minus_phi_cos = phi3 * (1 / 3 - phi2 * (1 / 30 - phi2 * (1 / 840 - phi2 * (
         1 / 45360 - phi2 / 3991680))))
@@ -60,17 +64,13 @@ def _series(phi, phi2):
 def small_angle_terms_scalar(phi: float, sin_phi: float, cos_phi: float):
     """``(sin - phi cos, phi - sin cos, phi - sin)`` of a float, accurate at any phi."""
     if phi < SMALL_ANGLE:
-        return _series(phi, phi * phi)
+        return small_angle_series(phi, phi * phi)
     return sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi
 
 
 def phi_minus_sin_scalar(phi: float, sin_phi: float) -> float:
     """``phi - sin phi`` of a float, accurate at any phi (the last of the three terms)."""
-    if phi < SMALL_ANGLE:
-        phi2 = phi * phi
-        return phi * phi2 * (1 / 6 - phi2 * (1 / 120 - phi2 * (1 / 5040 - phi2 * (
-            1 / 362880 - phi2 / 39916800))))
-    return phi - sin_phi
+    return phi - sin_phi if phi >= SMALL_ANGLE else small_angle_series(phi, phi * phi)[2]
 
 
 def small_angle_terms_array(phi: np.ndarray, sin_phi: np.ndarray, cos_phi: np.ndarray):
@@ -79,7 +79,7 @@ def small_angle_terms_array(phi: np.ndarray, sin_phi: np.ndarray, cos_phi: np.nd
     small = phi < SMALL_ANGLE
     if not small.any():
         return closed
-    series = _series(phi, phi * phi)
+    series = small_angle_series(phi, phi * phi)
     return tuple(np.where(small, s, c) for s, c in zip(series, closed))
 
 
@@ -126,38 +126,14 @@ def reduced_equation(phi, sin_phi, cos_phi, terms, coeffs: Coefficients):
     rubber, push, cap_stretch, cap_push, fibre, stretch, elongation = coeffs
     sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = terms
     inv_sin = 1.0 / sin_phi
-    a = sin_minus_phi_cos * inv_sin * inv_sin
+    inv_sin2 = inv_sin * inv_sin
+    a = sin_minus_phi_cos * inv_sin2
     # the rubber's and the pressure's barrel terms, (l k / 4) a - (l p / 4) d
-    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin * inv_sin
+    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin2
     # l phi / l0 - sin phi, split so that l ~ l0 and small phi lose no digits
     fibre_stretch = elongation * phi + phi_minus_sin
     value = barrel + cap_stretch * phi * inv_sin - cap_push + fibre * fibre_stretch
     # with a' = (phi - 2 cos a) / sin, d' = 2 - 2 cos d / sin and b' = a
-    slope = (inv_sin * (rubber * phi - 2.0 * cos_phi * barrel) - 2.0 * push
-             + cap_stretch * a + fibre * (stretch - cos_phi))
-    return value, slope
-
-
-def reduced_equation_scalar(phi: float, coeffs: Coefficients, sin=math.sin, cos=math.cos):
-    """:func:`reduced_equation` at one float angle, sine, cosine and terms included.
-
-    The same arithmetic, in one call: the scalar solves evaluate G three to five times
-    each, and a call and a tuple of terms cost a tenth of an evaluation. The tests hold
-    the two to agree.
-    """
-    rubber, push, cap_stretch, cap_push, fibre, stretch, elongation = coeffs
-    sin_phi, cos_phi = sin(phi), cos(phi)
-    if phi < SMALL_ANGLE:
-        sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = _series(phi, phi * phi)
-    else:
-        sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = (
-            sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
-    inv_sin = 1.0 / sin_phi
-    inv_sin2 = inv_sin * inv_sin
-    a = sin_minus_phi_cos * inv_sin2
-    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin2
-    value = (barrel + cap_stretch * phi * inv_sin - cap_push
-             + fibre * (elongation * phi + phi_minus_sin))
     slope = (inv_sin * (rubber * phi - 2.0 * cos_phi * barrel) - 2.0 * push
              + cap_stretch * a + fibre * (stretch - cos_phi))
     return value, slope
@@ -176,17 +152,15 @@ def geometry(phi, sin_phi, phi_minus_sin, pressure, length, params: MuscleParame
     (curvature_radius [m], fibre_length [m], fibre_tension [N], force [N],
      max_radius [m], max_strain [1])
     """
+    l0, fibre_stiffness, r0, fibre_count, ri = params.geometry_constants
     curvature_radius = 0.5 * length / sin_phi                            # (8)
     fibre_length = 2.0 * curvature_radius * phi                           # (7)
     # (6): T = Ef Af (lf / l0 - 1) = Ef Af (l phi / l0 - sin phi) / sin phi
-    fibre_stretch = ((length - params.initial_length) / params.initial_length * phi
-                     + phi_minus_sin)
-    fibre_tension = params.fibre_stiffness * fibre_stretch / sin_phi
+    fibre_tension = fibre_stiffness * ((length - l0) / l0 * phi + phi_minus_sin) / sin_phi
     # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
-    max_radius = params.end_cap_radius + 0.5 * length * tan_half
-    force = (params.fibre_count * fibre_tension
-             - pressure * math.pi * max_radius * max_radius)              # (5)
-    max_strain = (max_radius - params.chamber_radius) / params.chamber_radius
+    max_radius = r0 + 0.5 * length * tan_half
+    force = fibre_count * fibre_tension - pressure * _PI * max_radius * max_radius  # (5)
+    max_strain = (max_radius - ri) / ri
     return curvature_radius, fibre_length, fibre_tension, force, max_radius, max_strain
 
 

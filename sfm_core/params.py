@@ -230,6 +230,12 @@ class MuscleParameters:
                 self.end_cap_radius, self.fibre_projection_sum * self.fibre_stiffness,
                 self.initial_length)
 
+    @functools.cached_property
+    def geometry_constants(self) -> tuple[float, float, float, int, float]:
+        """(l0, Ef Af, r0, N, ri): what an equilibrium's geometry needs, in one lookup."""
+        return (self.initial_length, self.fibre_stiffness, self.end_cap_radius,
+                self.fibre_count, self.chamber_radius)
+
     def replace(self, **changes: Any) -> 'MuscleParameters':
         """Return a validated copy with ``changes`` applied (names as in the schema)."""
         unknown = set(changes) - set(SPECS_BY_NAME)

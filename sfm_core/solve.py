@@ -39,9 +39,9 @@ import sys
 
 import numpy as np
 
-from .equilibrium import (Coefficients, coefficients, equilibrium_pressure,
+from .equilibrium import (SMALL_ANGLE, Coefficients, coefficients, equilibrium_pressure,
                           geometry, phi_minus_sin_scalar, reduced_equation,
-                          reduced_equation_scalar, small_angle_terms_array,
+                          small_angle_series, small_angle_terms_array,
                           small_angle_terms_scalar)
 from .params import MuscleParameters
 from .results import Equilibrium, Status, Stiffness
@@ -55,9 +55,12 @@ _TOLERANCE = 4.0 * sys.float_info.epsilon     # a float: numpy scalars are slow 
 _HUMP_WIDTH = 1e-9
 #: ... or to this absolute width [rad].
 _HUMP_FLOOR = 1e-12
-#: The fibre-model step (below) is solved to this relative accuracy (twice the error
-#: left): it is a start.
-_MODEL_STEP = 2e-6
+#: The fibre-model step (below) needs only this relative accuracy: it is a start.
+_MODEL_STEP = 1e-4
+#: Newton steps on the Taylor cubic of the first step, and the relative error left
+#: that ends them (the model itself is good to ~1e-4).
+_TAYLOR_ITERATIONS = 8
+_TAYLOR_ERROR = 1e-5
 #: Relative step below which the array path hands a bracketed point to plain Newton.
 _POLISH_STEP = 1e-4
 _POLISH_ITERATIONS = 12
@@ -72,6 +75,7 @@ _UPPER = math.pi - _PI_MARGIN
 DEFAULT_MAX_PRESSURE = 1.0e6
 
 _NAN = math.nan
+_PI = math.pi
 _INF = math.inf
 _TOLERANCE2 = 2.0 * _TOLERANCE
 #: Steps below this (relative) count as local for the curvature-based stop.
@@ -155,6 +159,13 @@ def _converged(step, x, curvature):
                                       and curvature * size * size <= _TOLERANCE2 * x)
 
 
+def _evaluate_scalar(phi, coeffs):
+    """G and G' at one float angle."""
+    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+    return reduced_equation(phi, sin_phi, cos_phi,
+                            small_angle_terms_scalar(phi, sin_phi, cos_phi), coeffs)
+
+
 def _lower_end_scalar(coeffs):
     """Steps 1 and 2 of the module doc: ``(status, lo, G(lo), G'(lo))``."""
     g0 = coeffs.cap_stretch - coeffs.cap_push
@@ -163,7 +174,7 @@ def _lower_end_scalar(coeffs):
     stretch = coeffs.stretch
     if stretch < 1.0:
         lo = _slack_start_scalar(stretch)
-        g, slope = reduced_equation_scalar(lo, coeffs)
+        g, slope = _evaluate_scalar(lo, coeffs)
         return (_SLACK if g >= 0.0 else _OK), lo, g, slope
     # G(0+) and G'(0+) from the series a ~ phi/3, d ~ 2 phi/3, l phi/l0 - sin phi ~
     # (l/l0 - 1) phi; at l = l0 the fibre term is cubic and this slope may be small.
@@ -183,7 +194,7 @@ def _scan_scalar(coeffs, lo):
     best_x, best_g = lo, -math.inf
     for k in range(1, _SCAN_POINTS + 1):
         x = lo + width * k
-        g, slope = reduced_equation_scalar(x, coeffs)
+        g, slope = _evaluate_scalar(x, coeffs)
         if g > 0.0:
             return x - width, x, g, slope
         if g > best_g:
@@ -192,67 +203,88 @@ def _scan_scalar(coeffs, lo):
     left, right = a, b
     for _ in range(_HUMP_BISECTIONS):
         middle = 0.5 * (left + right)
-        if reduced_equation_scalar(middle, coeffs)[1] > 0.0:
+        if _evaluate_scalar(middle, coeffs)[1] > 0.0:
             left = middle
         else:
             right = middle
     if left <= lo:         # G falls from lo on: no hump at all
         return None
-    g, slope = reduced_equation_scalar(left, coeffs)
+    g, slope = _evaluate_scalar(left, coeffs)
     return (a, left, g, slope) if g > 0.0 else None
 
 
 def _fibre_model_step(x, g, slope, fibre, hi):
-    """A step from x (where G < 0) to the root of G with Q linearised, NaN if none < hi.
+    """A step from a point where G < 0 and falls: the root of G with Q linearised.
 
     G = Q + K (l phi / l0 - sin phi) with K = ``fibre``: the fibre term is known
-    exactly, convex, and where the fibres hold the barrel it is most of G's curvature.
-    The model keeps it and replaces the rubber and pressure terms Q by their tangent
-    at x: m(phi) = g + C (phi - x) - K (sin phi - sin x), C = G'(x) + K cos x; convex,
-    with m(x) = g < 0, so one root lies right of x (below ``hi`` if m(hi) > 0).
-
-    It serves twice: as the first step of every solve, where G rises
-    (:func:`_rising_model_step`), and from a point where G falls, where the fibre term
-    is what turns G up after a dip; there Newton from ``hi`` converges monotonically
-    to the root of the convex m.
+    exactly and convex, and it is what turns G up after a dip. The model keeps it and
+    replaces the rubber and pressure terms Q by their tangent at x:
+    m(phi) = g + C (phi - x) - K (sin phi - sin x), C = G'(x) + K cos x; convex, with
+    m(x) = g < 0, so one root lies right of x, found by Newton from the right.
+    Returns NaN where the model has no root below ``hi``.
     """
-    sin_x, cos_x = math.sin(x), math.cos(x)
-    if slope > 0.0:
-        phi = _rising_model_step(x, g, slope, fibre, sin_x, cos_x)
-        return phi if phi < hi else _NAN
-    c = slope + fibre * cos_x
+    c = slope + fibre * math.cos(x)
+    sin_x = math.sin(x)
     phi = hi
     for _ in range(MAX_ITERATIONS):
-        sin_phi = math.sin(phi)
-        m = g + c * (phi - x) - fibre * (sin_phi - sin_x)
+        m = g + c * (phi - x) - fibre * (math.sin(phi) - sin_x)
         if m <= 0.0:
-            # at hi: no root below it; elsewhere rounding at the root itself
             return phi if phi < hi else _NAN
-        model_slope = c - fibre * math.cos(phi)
-        step = m / model_slope
+        step = m / (c - fibre * math.cos(phi))
         phi -= step
-        # Newton leaves m'' / (2 m') step^2 (m'' = K sin phi): far below the model's
-        # own error (~1e-4) once below _MODEL_STEP; it is a start, not the root
-        if fibre * sin_phi * step * step <= _MODEL_STEP * model_slope * phi:
+        if step <= _MODEL_STEP * phi:
             return phi
     return phi
 
 
-def _rising_model_step(x, g, slope, fibre, sin_x, cos_x, sqrt=math.sqrt):
-    """The fibre model's root from x where G < 0 < G', from its Taylor polynomial.
+def _taylor_model_step(x, g, slope, fibre, sin_x, cos_x):
+    """The first step of every solve: from the lower end x to the fibre model's root.
 
-    m(x + d) = g + G' d + K sin(x) d^2 / 2 + K cos(x) d^3 / 6 + O(K d^4): the root of
-    the quadratic (in the form without cancellation: g < 0, so the square root exceeds
-    G'), then one Newton step on the cubic. No trigonometry beyond x's own; over the
-    working range it lands as close to the root of G as m's exact root does (median
-    2e-5, 90 % within 3e-4, relative): the rest of G's curvature, not the series,
-    limits it. Plain arithmetic, for floats and (with ``sqrt=np.sqrt``) arrays alike.
+    The model of :func:`_fibre_model_step` (the fibre term exact, the rest linear),
+    by its Taylor polynomial at x: m(x + d) = g + G' d + c2 d^2 + c3 d^3 + O(K d^4),
+    c2 = K sin(x) / 2, c3 = K cos(x) / 6, with g = G(x) < 0. Newton on the cubic
+    from a start right of its root: the quadratic's root, which the positive cubic
+    term puts right of it, or at x = 0 (c2 = 0) a bound from the cubic alone; the
+    cubic is convex there, so the iterates fall monotonically to the root. No
+    trigonometry beyond x's own. Over the working range it lands within ~1e-4 of the
+    root of G at a few per cent of contraction and within ~1e-2 near l0: the rest of
+    G's curvature limits it, not the series. NaN, or a point outside the bracket,
+    where the cubic has no root there (the caller checks).
     """
-    half_curvature = 0.5 * fibre * sin_x
-    sixth_torsion = fibre * cos_x / 6.0
-    d = -2.0 * g / (slope + sqrt(slope * slope - 4.0 * g * half_curvature))
-    cubic = g + d * (slope + d * (half_curvature + d * sixth_torsion))
-    return x + d - cubic / (slope + d * (2.0 * half_curvature + 3.0 * d * sixth_torsion))
+    c2 = 0.5 * fibre * sin_x
+    c3 = fibre * cos_x / 6.0
+    if c2 > 0.0:
+        # the quadratic's root, in the form without cancellation (g < 0 < c2)
+        d = -2.0 * g / (slope + math.sqrt(slope * slope - 4.0 * g * c2))
+    elif c3 > 0.0:
+        # g + G' d + c3 d^3 >= 0 at d = cbrt(-g / c3) + sqrt(-G' / c3)
+        d = math.cbrt(-g / c3) + math.sqrt(max(-slope, 0.0) / c3)
+    else:
+        return _NAN
+    for _ in range(_TAYLOR_ITERATIONS):
+        cubic_slope = slope + d * (2.0 * c2 + 3.0 * d * c3)
+        step = (g + d * (slope + d * (c2 + d * c3))) / cubic_slope
+        d -= step
+        # Newton leaves about (c2 + 3 c3 d) / cubic' * step^2: stop far below the
+        # model's own error
+        if step * step * (c2 + 3.0 * c3 * d) <= _TAYLOR_ERROR * cubic_slope * d:
+            break
+    return x + d
+
+
+def _taylor_model_step_array(x, g, slope, fibre, sin_x, cos_x):
+    """:func:`_taylor_model_step` over arrays (a fixed number of Newton steps)."""
+    c2 = 0.5 * fibre * sin_x
+    c3 = fibre * cos_x / 6.0
+    with np.errstate(divide='ignore', invalid='ignore'):
+        d = np.where(c2 > 0.0,
+                     -2.0 * g / (slope + np.sqrt(slope * slope - 4.0 * g * c2)),
+                     np.cbrt(-g / c3) + np.sqrt(np.maximum(-slope, 0.0) / c3))
+        d = np.where((c2 > 0.0) | (c3 > 0.0), d, np.nan)
+        for _ in range(_TAYLOR_ITERATIONS):
+            d = d - ((g + d * (slope + d * (c2 + d * c3)))
+                     / (slope + d * (2.0 * c2 + 3.0 * d * c3)))
+    return x + d
 
 
 def _straight_tube_step(g0, coeffs, hi):
@@ -265,42 +297,8 @@ def _solve_phi_scalar(coeffs, below_membrane: bool):
     status, lo, g, slope = _lower_end_scalar(coeffs)
     if status is not _OK:
         return _NAN, status
-    return _search_scalar(coeffs, below_membrane, lo, g, slope,
-                          _fibre_model_step(lo, g, slope, coeffs.fibre, _UPPER))
-
-
-def _polish_scalar(coeffs, lo, lo_slope, x):
-    """The search's Halley steps from the model's root ``x``; NaN where it must decide.
-
-    From a lower end ``lo`` at which G < 0 < G' (``lo_slope``), as long as each step
-    lands inside the bracket and G rises where it lands: the steps the search takes,
-    without the bookkeeping of its other cases.
-    """
-    hi = _UPPER
-    previous_x, previous_slope = lo, lo_slope
-    for _ in range(_POLISH_ITERATIONS):
-        g, slope = reduced_equation_scalar(x, coeffs)
-        if not slope > 0.0:
-            return _NAN
-        if g > 0.0:
-            hi = x
-        else:
-            lo = x
-        step = g / slope
-        # G''/G' from the last two iterates, as in the search
-        bend = (slope - previous_slope) / ((x - previous_x) * slope)
-        size = step if step >= 0.0 else -step
-        # _converged, inlined (with |bend| as the curvature)
-        if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
-                                      and abs(bend) * size * size <= _TOLERANCE2 * x):
-            new = x - step
-            return new if lo < new < hi else x
-        factor = 1.0 - 0.5 * step * bend
-        new = x - (step / factor if 0.5 < factor < 2.0 else step)
-        if not lo < new < hi:
-            return _NAN
-        previous_x, previous_slope, x = x, slope, new
-    return _NAN
+    return _search_scalar(coeffs, below_membrane, lo, g, slope, _taylor_model_step(
+        lo, g, slope, coeffs.fibre, math.sin(lo), math.cos(lo)))
 
 
 def _search_scalar(coeffs, below_membrane, lo, g, slope, pending):
@@ -308,9 +306,8 @@ def _search_scalar(coeffs, below_membrane, lo, g, slope, pending):
     # hi: a point where G > 0; below the membrane pressure pi is one (G(pi-) = +inf)
     hi, bracketed = _UPPER, below_membrane
     seen_positive = scanned = False    # a point with G > 0 found; the scan done
-    # The first step is to the root of the fibre model (``pending``). Where G falls at
-    # lo this is the falling case's model step below, tried already.
-    model_tried = slope <= 0.0
+    # The first step is to the root of the fibre model's Taylor cubic (``pending``)
+    model_tried = False
     x = lo
     curvature = math.inf   # |G''/G'|, estimated from the last two iterates
     bend = 0.0             # G''/G' itself, 0 until there are two iterates
@@ -351,7 +348,7 @@ def _search_scalar(coeffs, below_membrane, lo, g, slope, pending):
             continue
         else:
             new = 0.5 * (lo + hi)
-        new_g, new_slope = reduced_equation_scalar(new, coeffs)
+        new_g, new_slope = _evaluate_scalar(new, coeffs)
         if x > 0.0 and new != x and new_slope != 0.0:
             bend = (new_slope - slope) / ((new - x) * new_slope)
             curvature = abs(bend)
@@ -372,7 +369,8 @@ def _search_scalar(coeffs, below_membrane, lo, g, slope, pending):
 
 def _record_scalar(params, pressure, length, phi, status) -> Equilibrium:
     """The result record at an equilibrium angle, with the status it earns."""
-    contraction = (params.initial_length - length) / params.initial_length
+    l0 = params.initial_length
+    contraction = (l0 - length) / l0
     if status is _OK:
         sin_phi = math.sin(phi)
         radius, fibre_length, tension, force, max_radius, strain = geometry(
@@ -393,33 +391,125 @@ def _record_scalar(params, pressure, length, phi, status) -> Equilibrium:
 
 
 def _forward_scalar(params: MuscleParameters, pressure: float, length: float):
-    """One forward solve: the common case in three evaluations of G, the rest searched.
-
-    The common case: a contracted muscle whose fibres hold the barrel, where G < 0 <
-    G' at the lower end. The fibre model's root (:func:`_rising_model_step`) lands
-    within ~1e-4 of the root, one Halley step within ~1e-9 and the next step is below
-    the tolerance. This takes those steps with no more than they need; anything else
-    starts :func:`_solve_phi_scalar` afresh, which takes the same steps with the full
-    bookkeeping (the tests hold the two to agree).
-    """
     # comparisons, not math.isfinite: NaN fails them too, and they cost less than calls
     if not (-_INF < pressure < _INF and 0.0 < length < _INF):
         return _record_scalar(params, pressure, length, _NAN, Status.INVALID_INPUT)
+    record = _common_case_scalar(params, pressure, length)
+    if record is not None:
+        return record
     coeffs = coefficients(params, pressure, length)
-    stretch = coeffs.stretch
-    if coeffs.cap_stretch < coeffs.cap_push and stretch < 1.0:
-        # _lower_end_scalar's contracted case, where the series guess is a slack start
-        lo = math.sqrt(_taut_angle_guess_squared(stretch))
-        sin_lo = math.sin(lo)
-        if lo < _UPPER and stretch * lo - sin_lo <= 0.0:
-            g, slope = reduced_equation_scalar(lo, coeffs)
-            if g < 0.0 < slope:
-                phi = _polish_scalar(coeffs, lo, slope, _rising_model_step(
-                    lo, g, slope, coeffs.fibre, sin_lo, math.cos(lo)))
-                if phi == phi:
-                    return _record_scalar(params, pressure, length, phi, _OK)
     phi, status = _solve_phi_scalar(coeffs, pressure < params.membrane_pressure)
     return _record_scalar(params, pressure, length, phi, status)
+
+
+def _common_case_scalar(params, pressure, length):
+    """The common case in three or four evaluations of G; None where the search must decide.
+
+    A muscle above its inflation pressure whose fibres hold the barrel: from the lower
+    end the fibre model's root lands within ~1e-4 of the root (at a few per cent of
+    contraction; ~1e-2 near l0), one or two Halley steps within ~1e-9, and the step
+    after that is below the tolerance. These are the search's own steps
+    (:func:`_solve_phi_scalar`), written out with no more than they need:
+    :func:`coefficients` as locals, G and G' (:func:`reduced_equation`) written out,
+    each sine and cosine once, no bookkeeping for the cases the search handles. (Each
+    call and tuple costs a few per cent of a solve that fsolve is measured against.)
+    At the first sign of anything else (the first root slack, G falling past the lower
+    end, a step leaving the bracket, no convergence in ``_POLISH_ITERATIONS`` steps) it
+    returns None and the search starts afresh. The tests hold the two to agree.
+    """
+    quarter_k, cap_stretch, r0, fibre_sum, l0 = params.equation_constants
+    cap_push = pressure * r0
+    if not cap_stretch < cap_push:
+        return None                          # at or below the inflation pressure
+    rubber, push, fibre = quarter_k * length, 0.25 * length * pressure, fibre_sum / length
+    stretch, elongation = length / l0, (length - l0) / l0
+    # the lower end (_lower_end_scalar)
+    if stretch < 1.0:
+        # the series guess of phi0, where the fibres are still slack
+        x = math.sqrt(_taut_angle_guess_squared(stretch))
+        sin_x = math.sin(x)
+        if not (x < _UPPER and stretch * x - sin_x <= 0.0):
+            return None
+        evaluate = True                      # G there is the loop's first evaluation
+    else:
+        # the straight tube: G(0+) and G'(0+) from their series
+        x, sin_x, cos_x = 0.0, 0.0, 1.0
+        g = cap_stretch - cap_push
+        slope = (rubber - 2.0 * push) / 3.0 + fibre * elongation
+        evaluate = False
+    lo, hi = x, _UPPER
+    at_lower_end = True
+    previous_x = previous_slope = step = 0.0
+    for _ in range(_POLISH_ITERATIONS):
+        if evaluate:
+            cos_x = math.cos(x)
+            # G and G' at x: reduced_equation with the small-angle terms, written out
+            if x >= SMALL_ANGLE:
+                sin_minus_phi_cos = sin_x - x * cos_x
+                phi_minus_sin_cos = x - sin_x * cos_x
+                phi_minus_sin = x - sin_x
+            else:
+                sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = small_angle_series(
+                    x, x * x)
+            inv_sin = 1.0 / sin_x
+            inv_sin2 = inv_sin * inv_sin
+            a = sin_minus_phi_cos * inv_sin2
+            barrel = rubber * a - push * phi_minus_sin_cos * inv_sin2
+            g = (barrel + cap_stretch * x * inv_sin - cap_push
+                 + fibre * (elongation * x + phi_minus_sin))
+            slope = (inv_sin * (rubber * x - 2.0 * cos_x * barrel) - 2.0 * push
+                     + cap_stretch * a + fibre * (stretch - cos_x))
+        evaluate = True
+        if at_lower_end:
+            # G < 0 there, or the first root is slack; step to the fibre model's root
+            if not g < 0.0:
+                return None
+            new = _taylor_model_step(x, g, slope, fibre, sin_x, cos_x)
+            at_lower_end = False
+        else:
+            if not slope > 0.0:
+                return None
+            if g > 0.0:
+                hi = x
+            else:
+                lo = x
+            step = g / slope
+            if previous_x > 0.0:
+                bend = (slope - previous_slope) / ((x - previous_x) * slope)   # G''/G'
+                curvature = bend if bend >= 0.0 else -bend
+            else:
+                bend, curvature = 0.0, _INF      # no bend from the straight tube's series
+            size = step if step >= 0.0 else -step
+            if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
+                                          and curvature * size * size <= _TOLERANCE2 * x):
+                break                                                       # _converged
+            factor = 1.0 - 0.5 * step * bend                                # _halley
+            new = x - (step / factor if 0.5 < factor < 2.0 else step)
+        if not lo < new < hi:
+            return None
+        previous_x, previous_slope, x = x, slope, new
+        sin_x = math.sin(x)
+    else:
+        return None
+    phi = x - step
+    if not lo < phi < hi:
+        phi = x
+    # the record, as _record_scalar makes it: equations (8), (7), (6), (5), written out
+    # from geometry with the constants already at hand
+    _, fibre_stiffness, _, fibre_count, ri = params.geometry_constants
+    sin_phi = math.sin(phi)
+    radius = 0.5 * length / sin_phi
+    tension = fibre_stiffness * (elongation * phi + phi_minus_sin_scalar(phi, sin_phi)) / sin_phi
+    if not tension > 0.0:
+        return None
+    max_radius = r0 + 0.5 * length * math.tan(0.5 * phi)
+    force = fibre_count * tension - pressure * _PI * max_radius * max_radius
+    strain = (max_radius - ri) / ri
+    status = (Status.NO_PULL if force <= 0.0 else
+              Status.STRAIN_LIMIT if strain > params.max_strain else _OK)
+    return tuple.__new__(Equilibrium, (force, pressure, length, -elongation, phi, radius,
+                                       2.0 * radius * phi, tension, max_radius, strain,
+                                       status))
 
 
 def _branch_scalar(phi, coeffs, length, params):
@@ -686,14 +776,9 @@ def _solve_phi_array(coeffs, below_membrane):
     bend = np.zeros(active.size)
     # the first step where G rises: to the fibre model's root, as in the scalar search
     # (where it falls the loop's falling case takes the same model step)
-    model_first = slope > 0.0
-    pending = np.full(active.size, np.nan)
-    if model_first.any():
-        r = np.flatnonzero(model_first)
-        sin_lo, cos_lo, _ = _trig_array(lo[r])
-        pending[r] = _rising_model_step(lo[r], g[r], slope[r], fibre[r], sin_lo, cos_lo,
-                                        np.sqrt)
-        model_first &= (lo < pending) & (pending < hi)
+    sin_lo, cos_lo, _ = _trig_array(lo)
+    pending = _taylor_model_step_array(lo, g, slope, fibre, sin_lo, cos_lo)
+    model_first = (lo < pending) & (pending < hi)
     for _ in range(MAX_ITERATIONS):
         if not active.size:
             break

@@ -10,9 +10,8 @@ from hypothesis import strategies as st
 
 from sfm_core import (Status, solve_force, solve_length, solve_pressure, stiffness,
                       threshold_pressure)
-from sfm_core.equilibrium import (coefficients, reduced_equation, reduced_equation_scalar,
-                                  residuals, small_angle_terms_array)
-from sfm_core.solve import _solve_phi_scalar
+from sfm_core.equilibrium import coefficients, residuals
+from sfm_core.solve import _common_case_scalar, _record_scalar, _solve_phi_scalar
 
 BAR = 1e5
 FIELDS = ('force', 'fibre_tension', 'fibre_length', 'curvature_radius', 'phi')
@@ -212,22 +211,23 @@ def test_stiffness_matches_finite_differences(prototype, pressure, length):
     assert k.force_per_length > 0 and k.force_per_pressure > 0
 
 
+# -- the scalar paths ---------------------------------------------------------------
+
+def test_the_working_range_takes_the_common_case_path_to_the_searched_root(prototype):
+    # the fast path (three or four evaluations) must serve the working range, from
+    # stretched to 30 % contracted, not fall back to the search
+    for pressure in np.linspace(1, 8, 15) * BAR:
+        for contraction in np.linspace(-0.02, 0.3, 17):
+            length = prototype.initial_length * (1 - contraction)
+            fast = _common_case_scalar(prototype, pressure, length)
+            assert fast is not None, (pressure, contraction)
+            phi, status = _solve_phi_scalar(coefficients(prototype, pressure, length),
+                                            pressure < prototype.membrane_pressure)
+            assert status is Status.OK
+            assert fast.phi == pytest.approx(phi, rel=1e-14, abs=0)
+
+
 # -- arrays -------------------------------------------------------------------------
-
-@pytest.mark.parametrize('pressure, length', [(3 * BAR, 0.095), (0.5 * BAR, 0.1),
-                                              (8 * BAR, 0.07), (2 * BAR, 0.103)])
-def test_the_scalar_reduced_equation_is_the_array_one(prototype, pressure, length):
-    phi = np.concatenate([np.geomspace(1e-6, 0.1, 40), np.linspace(0.1, 3.1, 200)])
-    sin, cos = np.sin(phi), np.cos(phi)
-    coeffs = coefficients(prototype, pressure, length)
-    value, slope = reduced_equation(phi, sin, cos, small_angle_terms_array(phi, sin, cos),
-                                    coeffs)
-    for i, x in enumerate(phi):
-        one = reduced_equation_scalar(float(x), coeffs)
-        scale = coeffs.fibre + coeffs.rubber + coeffs.push + coeffs.cap_push
-        np.testing.assert_allclose(one, (value[i], slope[i]), rtol=1e-14,
-                                   atol=1e-15 * scale / math.sin(x) ** 2)
-
 
 def test_array_and_scalar_calls_agree(prototype):
     rng = np.random.default_rng(7)
@@ -313,14 +313,16 @@ def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual
     assert record.status is not Status.NOT_CONVERGED
     batch = solve_force(params, np.array([pressure]), np.array([length]))
     assert batch.status[0] == record.status
-    # the scalar fast path and the full search take the same steps
-    coeffs = coefficients(params, pressure, length)
-    searched, status = _solve_phi_scalar(coeffs, pressure < params.membrane_pressure)
+    # the scalar fast path of the common case and the full search take the same steps
+    searched = _record_scalar(params, pressure, length, *_solve_phi_scalar(
+        coefficients(params, pressure, length), pressure < params.membrane_pressure))
+    assert searched.status is record.status
+    np.testing.assert_allclose(searched.phi, record.phi, rtol=1e-14)
     if record.status.has_equilibrium:
-        assert status is Status.OK
-        np.testing.assert_allclose(searched, record.phi, rtol=1e-14)
-    elif record.status is not Status.INVALID_INPUT:
-        assert status is record.status or status is Status.OK
+        # and its record is the one _record_scalar makes at its angle
+        remade = _record_scalar(params, pressure, length, record.phi, Status.OK)
+        assert remade.status is record.status
+        np.testing.assert_allclose(remade[:-1], record[:-1], rtol=1e-15)
     # both paths stop at G's rounding floor, which here can reach 1e-13 in phi
     np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-12)
     scan = first_root_by_scan(params, pressure, length)
