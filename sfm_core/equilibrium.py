@@ -126,10 +126,9 @@ def reduced_equation(phi, sin_phi, cos_phi, terms, coeffs: Coefficients):
     rubber, push, cap_stretch, cap_push, fibre, stretch, elongation = coeffs
     sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = terms
     inv_sin = 1.0 / sin_phi
-    inv_sin2 = inv_sin * inv_sin
-    a = sin_minus_phi_cos * inv_sin2
+    a = sin_minus_phi_cos * inv_sin * inv_sin
     # the rubber's and the pressure's barrel terms, (l k / 4) a - (l p / 4) d
-    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin2
+    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin * inv_sin
     # l phi / l0 - sin phi, split so that l ~ l0 and small phi lose no digits
     fibre_stretch = elongation * phi + phi_minus_sin
     value = barrel + cap_stretch * phi * inv_sin - cap_push + fibre * fibre_stretch
@@ -187,18 +186,18 @@ def equilibrium_pressure(phi, sin_phi, cos_phi, terms, tan_half, coeffs: Coeffic
     resisting = rubber * a + cap_stretch * phi * inv_sin + fibre * fibre_stretch   # M
     resisting_slope = (rubber * (phi - 2.0 * cos_phi * a) * inv_sin + cap_stretch * a
                        + fibre * (stretch - cos_phi))
-    r0 = params.end_cap_radius
+    _, fibre_stiffness, r0, fibre_count, _ = params.geometry_constants
     pushed = quarter_length * d + r0                                              # P
     pushed_slope = quarter_length * (2.0 - 2.0 * cos_phi * d * inv_sin)
     pressure = resisting / pushed
     pressure_slope = (resisting_slope - pressure * pushed_slope) / pushed
     # (6) and (5) along the curve: N T = N Ef Af (l phi / l0 - sin phi) / sin phi
-    fibres = params.fibre_count * params.fibre_stiffness
+    fibres = fibre_count * fibre_stiffness
     max_radius = r0 + 0.5 * length * tan_half
-    area = math.pi * max_radius * max_radius
+    area = _PI * max_radius * max_radius
     force = fibres * fibre_stretch * inv_sin - pressure * area
     force_slope = (fibres * stretch * a - pressure_slope * area
-                   - pressure * 0.5 * math.pi * length * max_radius
+                   - pressure * 0.5 * _PI * length * max_radius
                    * (1.0 + tan_half * tan_half))
     return pressure, pressure_slope, force, force_slope
 

@@ -113,12 +113,17 @@ def _taut_angle_scalar(stretch: float) -> float:
     """phi0 in (0, pi) with sin(phi0) / phi0 = stretch = l / l0 < 1: where T = 0."""
     # h = stretch * phi - sin(phi) is convex on (0, pi), negative, then positive: Newton
     # from the guess (left of the root) overshoots right once, then converges from
-    # the right.
+    # the right. h'' = sin(phi) is at hand: Halley's correction makes it cubic.
     phi = _taut_angle_guess_scalar(stretch)
     for _ in range(MAX_ITERATIONS):
-        step = (stretch * phi - math.sin(phi)) / (stretch - math.cos(phi))
+        sin_phi = math.sin(phi)
+        slope = stretch - math.cos(phi)
+        step = (stretch * phi - sin_phi) / slope
+        factor = 1.0 - 0.5 * step * sin_phi / slope
+        if 0.5 < factor < 2.0:
+            step /= factor
         phi = min(phi - step, _UPPER)
-        if abs(step) <= 1e-7 * phi:    # quadratic convergence: error ~1e-14 phi now
+        if abs(step) <= 1e-5 * phi:    # cubic convergence: error ~1e-15 phi now
             break
     return phi
 
@@ -250,6 +255,12 @@ def _taylor_model_step(x, g, slope, fibre, sin_x, cos_x):
     root of G at a few per cent of contraction and within ~1e-2 near l0: the rest of
     G's curvature limits it, not the series. NaN, or a point outside the bracket,
     where the cubic has no root there (the caller checks).
+
+    The callers take the step only if it lands below the middle of the bracket
+    (lo, pi): a root so far out means the fibres are weak and the model's straight
+    line for the rest of G cannot see where G turns down again (above the membrane
+    pressure it falls to -inf near pi, past a spurious root with the fibres
+    stretched many-fold). The search's own steps start there instead.
     """
     c2 = 0.5 * fibre * sin_x
     c3 = fibre * cos_x / 6.0
@@ -312,7 +323,7 @@ def _search_scalar(coeffs, below_membrane, lo, g, slope, pending):
     curvature = math.inf   # |G''/G'|, estimated from the last two iterates
     bend = 0.0             # G''/G' itself, 0 until there are two iterates
     for _ in range(MAX_ITERATIONS):
-        if lo < pending < hi:
+        if lo < pending < 0.5 * (lo + hi):      # see _taylor_model_step
             new, pending = pending, _NAN
         elif slope > 0.0:
             step = g / slope
@@ -452,9 +463,8 @@ def _common_case_scalar(params, pressure, length):
                 sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = small_angle_series(
                     x, x * x)
             inv_sin = 1.0 / sin_x
-            inv_sin2 = inv_sin * inv_sin
-            a = sin_minus_phi_cos * inv_sin2
-            barrel = rubber * a - push * phi_minus_sin_cos * inv_sin2
+            a = sin_minus_phi_cos * inv_sin * inv_sin
+            barrel = rubber * a - push * phi_minus_sin_cos * inv_sin * inv_sin
             g = (barrel + cap_stretch * x * inv_sin - cap_push
                  + fibre * (elongation * x + phi_minus_sin))
             slope = (inv_sin * (rubber * x - 2.0 * cos_x * barrel) - 2.0 * push
@@ -465,6 +475,8 @@ def _common_case_scalar(params, pressure, length):
             if not g < 0.0:
                 return None
             new = _taylor_model_step(x, g, slope, fibre, sin_x, cos_x)
+            if not new < 0.5 * (lo + hi):     # as in the search: see _taylor_model_step
+                return None
             at_lower_end = False
         else:
             if not slope > 0.0:
@@ -514,9 +526,10 @@ def _common_case_scalar(params, pressure, length):
 
 def _branch_scalar(phi, coeffs, length, params):
     sin_phi, cos_phi = math.sin(phi), math.cos(phi)
-    return equilibrium_pressure(phi, sin_phi, cos_phi,
-                                small_angle_terms_scalar(phi, sin_phi, cos_phi),
-                                math.tan(0.5 * phi), coeffs, length, params)
+    terms = ((sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
+             if phi >= SMALL_ANGLE else small_angle_series(phi, phi * phi))
+    return equilibrium_pressure(phi, sin_phi, cos_phi, terms, math.tan(0.5 * phi), coeffs,
+                                length, params)
 
 
 def _inverse_scalar(params, target, length, max_pressure):
@@ -527,7 +540,10 @@ def _inverse_scalar(params, target, length, max_pressure):
     stretch = length / params.initial_length
     curve = coefficients(params, 0.0, length)     # G's terms without the pressure
     if stretch < 1.0:
-        lo = _taut_angle_scalar(stretch)
+        # The forward solve's slack start (at or below phi0, T <= 0 and F < 0 there, so
+        # no target F >= 0 lies before phi0). G is linear in p, so its test G(lo) < 0
+        # at the pressure found is that pressure exceeding this start's.
+        lo = _slack_start_scalar(stretch)
         pressure, pressure_slope, force, force_slope = _branch_scalar(lo, curve, length,
                                                                       params)
     else:
@@ -540,6 +556,7 @@ def _inverse_scalar(params, target, length, max_pressure):
     if force >= target:
         # the target is met before the fibres tighten or a barrel opens
         return _record_scalar(params, _NAN, length, _NAN, Status.UNREACHABLE)
+    slack_pressure = max(pressure, params.inflation_pressure)   # at or below it: SLACK
     x, hi, cap, bracketed = lo, _UPPER, _UPPER, False
     h, slope = force - target, force_slope
     curvature = math.inf       # |H''/H'|, estimated from the last two iterates
@@ -547,13 +564,17 @@ def _inverse_scalar(params, target, length, max_pressure):
     for _ in range(MAX_ITERATIONS):
         step = h / slope if slope > 0.0 else _NAN
         # a tiny step ends it, bracketed or not: Newton may close in from one side
-        if _converged(step, x, curvature):
+        # (_converged, inlined)
+        size = step if step >= 0.0 else -step
+        if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
+                                      and curvature * size * size <= _TOLERANCE2 * x):
             if lo < x - step < hi:
                 # p at the last Newton step, to first order: the step is below 1e-7 x
                 x, pressure = x - step, pressure - pressure_slope * step
             break
         upper = hi if bracketed else cap
-        newton = x - _halley(step, bend)
+        factor = 1.0 - 0.5 * step * bend        # _halley, inlined
+        newton = x - (step / factor if 0.5 < factor < 2.0 else step)
         if lo < newton < upper and (bracketed or cap == _UPPER):
             new = newton
         elif x == 0.0:
@@ -583,10 +604,10 @@ def _inverse_scalar(params, target, length, max_pressure):
     else:
         return _record_scalar(params, _NAN, length, _NAN, Status.NOT_CONVERGED)
     if pressure > max_pressure:
-        return _record_scalar(params, pressure, length, _NAN, Status.UNREACHABLE)
-    # The forward solve's own test that this root is the first one at that pressure.
-    status = _lower_end_scalar(coefficients(params, pressure, length))[0]
-    return _record_scalar(params, pressure, length, x, status)
+        return _record_scalar(params, _NAN, length, _NAN, Status.UNREACHABLE)
+    # the forward solve's own test that this root is the first one at that pressure
+    return _record_scalar(params, pressure, length, x,
+                          _OK if pressure > slack_pressure else _SLACK)
 
 
 # ====================================================================================
@@ -778,7 +799,7 @@ def _solve_phi_array(coeffs, below_membrane):
     # (where it falls the loop's falling case takes the same model step)
     sin_lo, cos_lo, _ = _trig_array(lo)
     pending = _taylor_model_step_array(lo, g, slope, fibre, sin_lo, cos_lo)
-    model_first = (lo < pending) & (pending < hi)
+    model_first = (lo < pending) & (pending < 0.5 * (lo + hi))   # see _taylor_model_step
     for _ in range(MAX_ITERATIONS):
         if not active.size:
             break
@@ -948,12 +969,13 @@ def _inverse_array(params, target, length, max_pressure):
     start_pressure_slope = np.zeros(n)
     contracted = np.flatnonzero(valid & (stretch < 1.0))
     if contracted.size:
-        lo[contracted] = _taut_angle_array(stretch[contracted])
+        lo[contracted] = _slack_start_array(stretch[contracted])
         (start_pressure[contracted], start_pressure_slope[contracted], force[contracted],
          force_slope[contracted]) = _branch_array(lo[contracted], _take(curve, contracted),
                                                   length[contracted], params)
     with np.errstate(invalid='ignore'):
         status[valid & (force >= target)] = Status.UNREACHABLE
+    slack_pressure = np.maximum(start_pressure, params.inflation_pressure)
     active = np.flatnonzero(status == Status.NOT_CONVERGED)
     tgt, l_a, p_max = target[active], length[active], max_pressure[active]
     curve_a = _take(curve, active)
@@ -1017,26 +1039,12 @@ def _inverse_array(params, target, length, max_pressure):
     solved = np.flatnonzero(status == Status.OK)
     if solved.size:
         p = found[solved]
-        lower_status = _lower_status_array(coefficients(params, p, length[solved]))
+        lower_status = np.where(p > slack_pressure[solved], Status.OK, Status.SLACK)
         lower_status[p > max_pressure[solved]] = Status.UNREACHABLE
         status[solved] = lower_status
-    pressure = np.where(np.isin(status, (Status.OK, Status.UNREACHABLE)), found, np.nan)
+    pressure = np.where(status == Status.OK, found, np.nan)
     phi[status != Status.OK] = np.nan
     return _record_array(params, pressure, length, phi, status)
-
-
-def _lower_status_array(coeffs):
-    """Steps 1 and 2 of the module doc over arrays: ``OK`` where step 3 applies."""
-    n = coeffs.stretch.size
-    status = np.full(n, Status.OK, dtype=np.int8)
-    g0 = np.broadcast_to(coeffs.cap_stretch - coeffs.cap_push, (n,))
-    status[g0 >= 0.0] = Status.SLACK
-    contracted = np.flatnonzero((coeffs.stretch < 1.0) & (g0 < 0.0))
-    if contracted.size:
-        lo = _slack_start_array(coeffs.stretch[contracted])
-        g, _ = _evaluate_array(lo, _take(coeffs, contracted))
-        status[contracted[g >= 0.0]] = Status.SLACK
-    return status
 
 
 # ====================================================================================
@@ -1132,9 +1140,10 @@ def solve_pressure(params: MuscleParameters, force, length,
     -------
     Equilibrium
         The forward solution at the pressure found (``pressure`` [Pa]), so ``force``
-        equals the target to rounding. UNREACHABLE where no pressure up to
-        ``max_pressure`` on the physical branch gives the target; INVALID_INPUT for a
-        non-finite or negative target or a bad length.
+        equals the target to rounding. UNREACHABLE (with NaN values, the pressure
+        included) where no pressure up to ``max_pressure`` on the physical branch
+        gives the target; INVALID_INPUT for a non-finite or negative target or a bad
+        length.
     """
     if _is_scalar(force, length, max_pressure):
         return _inverse_scalar(params, float(force), float(length), float(max_pressure))
