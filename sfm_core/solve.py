@@ -71,6 +71,11 @@ _HUMP_BISECTIONS = 48
 #: Stay this far inside (0, pi): sin(phi) must not round to 0.
 _PI_MARGIN = 1e-9
 _UPPER = math.pi - _PI_MARGIN
+#: A root above this angle is reported NO_EQUILIBRIUM. There G's barrel terms are
+#: each ~l p / (pi - phi)^2 and, near the membrane pressure, cancel: rounding decides
+#: the sign of G. The barrel would be strained ~l / (ri (pi - phi)), millions of times:
+#: such a root is the spurious one, never the physical equilibrium.
+_RESOLVED = math.pi - 1e-6
 #: Default bound of the inverse solve: 10 bar gauge [Pa].
 DEFAULT_MAX_PRESSURE = 1.0e6
 
@@ -382,6 +387,8 @@ def _record_scalar(params, pressure, length, phi, status) -> Equilibrium:
     """The result record at an equilibrium angle, with the status it earns."""
     l0 = params.initial_length
     contraction = (l0 - length) / l0
+    if status is _OK and phi > _RESOLVED:
+        status = Status.NO_EQUILIBRIUM
     if status is _OK:
         sin_phi = math.sin(phi)
         radius, fibre_length, tension, force, max_radius, strain = geometry(
@@ -506,6 +513,8 @@ def _common_case_scalar(params, pressure, length):
     phi = x - step
     if not lo < phi < hi:
         phi = x
+    if phi > _RESOLVED:
+        return None
     # the record, as _record_scalar makes it: equations (8), (7), (6), (5), written out
     # from geometry with the constants already at hand
     _, fibre_stiffness, _, fibre_count, ri = params.geometry_constants
@@ -902,6 +911,8 @@ def _solve_phi_array(coeffs, below_membrane):
 
 def _record_array(params, pressure, length, phi, status) -> Equilibrium:
     contraction = (params.initial_length - length) / params.initial_length
+    status = np.where((status == Status.OK) & (phi > _RESOLVED), Status.NO_EQUILIBRIUM,
+                      status).astype(np.int8)
     solved = status == Status.OK
     values = [np.full(phi.shape, np.nan) for _ in range(6)]
     if solved.any():
@@ -919,7 +930,7 @@ def _record_array(params, pressure, length, phi, status) -> Equilibrium:
         status[solved & (tension <= 0.0)] = Status.SLACK
     for value in values:
         value[status == Status.SLACK] = np.nan
-    phi = np.where(status == Status.SLACK, np.nan, phi)
+    phi = np.where((status == Status.SLACK) | (status == Status.NO_EQUILIBRIUM), np.nan, phi)
     return Equilibrium(force, pressure, length, contraction, phi, radius, fibre_length,
                        tension, max_radius, strain, status)
 

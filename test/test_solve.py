@@ -119,6 +119,20 @@ def test_strain_above_the_limit_is_computed_but_flagged(prototype):
     assert residual_of(prototype, record).max() < 1e-12
 
 
+@pytest.mark.parametrize('shape', ['scalar', 'array'])
+def test_a_root_within_a_hair_of_pi_is_the_spurious_one(prototype, shape):
+    # at the membrane pressure exactly, G near pi is rounding noise; the weak fibres
+    # here cannot hold the barrel (G < 0 up to its limit at pi)
+    weak = prototype.replace(initial_length=0.25, chamber_radius=0.002, end_cap_radius=0.002,
+                             wall_thickness=0.001, rubber_youngs_modulus=2e5, fibre_count=2,
+                             fibre_youngs_modulus=35344149901.0, fibre_area=1e-9)
+    pressure = weak.membrane_pressure
+    record = (solve_force(weak, pressure, 0.25) if shape == 'scalar'
+              else solve_force(weak, np.array([pressure]), np.array([0.25])))
+    assert np.all(record.status == Status.NO_EQUILIBRIUM)
+    assert np.all(np.isnan(record.phi)) and np.all(np.isnan(record.force))
+
+
 def test_weak_fibres_cannot_contain_high_pressure(prototype):
     weak = prototype.replace(fibre_area=1e-12)
     record = solve_force(weak, 5 * BAR, 0.1)
