@@ -4,7 +4,8 @@
 
 Prints the median time of one scalar forward solve and one scalar inverse solve, the
 per-point time of a forward solve over 10^6 points, and the same scalar forward solve
-by scipy.optimize.fsolve over the five equations written straight from the paper.
+by scipy.optimize.fsolve over the five equations written straight from the paper,
+timed in turns with the others so that their ratio is taken under the same load.
 """
 
 import math
@@ -18,19 +19,26 @@ from sfm_core import load_parameters, solve_force, solve_pressure
 from sfm_core.equilibrium import paper_terms
 
 
-def median_time(call, repeat=2000, rounds=9):
-    """(median, best) over ``rounds`` of the mean time of ``repeat`` calls [s].
+def mean_time(call, repeat):
+    """The mean time of ``repeat`` calls [s]."""
+    start = time.perf_counter()
+    for _ in range(repeat):
+        call()
+    return (time.perf_counter() - start) / repeat
 
-    The best round shows the code's own cost; the median what a loaded, shared machine
-    (as these are) gives on a typical round.
+
+def interleaved(calls, rounds=15):
+    """Per-call times of each of ``calls`` ({name: (call, repeat)}), round by round.
+
+    The calls take turns within each round, so that a ratio of two of them is taken
+    under the same load: these machines are shared, and their speed wanders by up to
+    half within a minute. Returns {name: list of per-round mean times [s]}.
     """
-    samples = []
+    samples = {name: [] for name in calls}
     for _ in range(rounds):
-        start = time.perf_counter()
-        for _ in range(repeat):
-            call()
-        samples.append((time.perf_counter() - start) / repeat)
-    return statistics.median(samples), min(samples)
+        for name, (call, repeat) in calls.items():
+            samples[name].append(mean_time(call, repeat))
+    return samples
 
 
 def naive_fsolve(params, pressure, length):
@@ -51,11 +59,15 @@ def main():
     """Run the benchmark and print its figures."""
     params = load_parameters()
     p, length = 3e5, 0.095
-    forward = median_time(lambda: solve_force(params, p, length))
     target = solve_force(params, p, length).force
-    inverse = median_time(lambda: solve_pressure(params, target, length))
-    baseline = median_time(lambda: naive_fsolve(params, p, length), repeat=200)
     check = naive_fsolve(params, p, length)[0]
+    samples = interleaved({
+        'forward': (lambda: solve_force(params, p, length), 2000),
+        'inverse': (lambda: solve_pressure(params, target, length), 1000),
+        'baseline': (lambda: naive_fsolve(params, p, length), 100),
+    })
+    forward, inverse, baseline = (samples[k] for k in ('forward', 'inverse', 'baseline'))
+    ratios = [b / f for b, f in zip(baseline, forward)]
 
     rng = np.random.default_rng(0)
     n = 10**6
@@ -69,16 +81,17 @@ def main():
         times.append((time.perf_counter() - start) / n)
     batch_time = statistics.median(times)
 
-    print('median (best) of 9 rounds')
-    print(f'scalar forward solve        {forward[0] * 1e6:8.2f} ({forward[1] * 1e6:.2f}) us'
-          '   (target <= 10 us)')
-    print(f'scalar inverse solve        {inverse[0] * 1e6:8.2f} ({inverse[1] * 1e6:.2f}) us'
-          '   (target <= 20 us)')
+    def us(values):
+        return f'{statistics.median(values) * 1e6:8.2f} ({min(values) * 1e6:.2f}) us'
+
+    print(f'median (best) of {len(forward)} interleaved rounds, (p, l) = ({p:g} Pa, {length} m)')
+    print(f'scalar forward solve        {us(forward)}   (target <= 10 us)')
+    print(f'scalar inverse solve        {us(inverse)}   (target <= 20 us)')
     print(f'batch forward, 10^6 points  {batch_time * 1e6:8.3f} us/point (target <= 1 us)'
           f'   statuses {np.bincount(batch.status).tolist()}')
-    print(f'baseline: naive fsolve      {baseline[0] * 1e6:8.2f} ({baseline[1] * 1e6:.2f}) us'
-          f'   -> forward is {baseline[0] / forward[0]:.1f}x faster '
-          f'({baseline[1] / forward[1]:.1f}x best to best; target >= 25x)')
+    print(f'baseline: naive fsolve      {us(baseline)}')
+    print(f'forward / baseline, same round: median {statistics.median(ratios):.1f}x, '
+          f'worst round {min(ratios):.1f}x (target >= 25x)')
     print(f'agreement with the baseline: |dF| = {abs(check - target):.3e} N')
 
 

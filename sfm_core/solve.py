@@ -18,18 +18,25 @@ the one reached continuously from the straight tube. With g0 = G(0+) = K_r - p r
    G >= 0 there puts the first root below phi0, with T < 0: ``SLACK``. A first root
    found between that start and phi0 has T <= 0 and is reported ``SLACK`` too.
 3. Otherwise the root lies above the start (above 0 for l >= l0), where G < 0. The
-   first step goes to the root of a model of G that keeps the fibre term, most of G's
-   curvature, exact (:func:`_fibre_model_step`): within ~1e-4 of the root where the
-   fibres hold the barrel. Halley steps (Newton corrected by G''/G' of the last two
-   iterates), kept inside a bracket that narrows as they go, converge from there:
-   three evaluations of G in all, in the common case. Below p = 2 E s / ri, G(pi-) = +inf and pi
-   closes the bracket. Above it the rubber alone cannot contain the barrel and G falls
-   to -inf near pi, which makes a second, spurious root with fibres stretched
-   many-fold. Where G is negative and falls, a step cannot tell a dip before the
-   hump of G from its far side: a step to the root of a model with the fibre term
-   exact is tried first, then a scan of (lo, pi) for the first cell where G turns
-   positive, with a search for the top of a hump narrower than the scan's grid. No
-   positive G at all means the fibres cannot hold the pressure: ``NO_EQUILIBRIUM``.
+   first step goes to the root of the Taylor cubic of a model of G that keeps the
+   fibre term, most of G's curvature, exact (:func:`_taylor_model_step`): within
+   ~1e-4 of the root where the fibres hold the barrel. Halley steps (Newton corrected
+   by G''/G' of the last two iterates), kept inside a bracket that narrows as they
+   go, converge from there: three or four evaluations of G in all over the working
+   range. Below p = 2 E s / ri, G(pi-) = +inf and pi closes the bracket. Above it
+   the rubber alone cannot contain the barrel and G falls to -inf near pi, which
+   makes a second, spurious root with fibres stretched many-fold. Where G is
+   negative and falls, a step cannot tell a dip before the hump of G from its far
+   side: a step to the root of the model itself is tried first
+   (:func:`_fibre_model_step`), then a scan of (lo, pi) for the first cell where G
+   turns positive, with a search for the top of a hump narrower than the scan's
+   grid. No positive G at all means the fibres cannot hold the pressure:
+   ``NO_EQUILIBRIUM``; so does a root within 1e-6 of pi, where rounding decides G.
+
+A scalar forward solve takes the common case -- a first step that lands in the
+bracket, then Halley steps while G rises -- through :func:`_common_case_scalar`, the
+same steps written out in one function (each call and tuple costs a few per cent of
+a solve measured against fsolve), and everything else through the full search.
 """
 
 from __future__ import annotations
@@ -333,15 +340,10 @@ def _search_scalar(coeffs, below_membrane, lo, g, slope, pending):
         elif slope > 0.0:
             step = g / slope
             new = x - step
-            # a tiny step ends it, bracketed or not: Newton may close in from one side.
-            # (_converged, inlined: this is the hottest line of the scalar solve)
-            size = step if step >= 0.0 else -step
-            if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
-                                          and curvature * size * size <= _TOLERANCE2 * x):
+            # a tiny step ends it, bracketed or not: Newton may close in from one side
+            if _converged(step, x, curvature):
                 return (new if lo < new < hi else x), _OK
-            # _halley, inlined
-            factor = 1.0 - 0.5 * step * bend
-            new = x - (step / factor if 0.5 < factor < 2.0 else step)
+            new = x - _halley(step, bend)
             if not lo < new < hi:
                 new = 0.5 * (lo + hi) if x > 0.0 else _straight_tube_step(g, coeffs, hi)
         elif x == 0.0:
@@ -420,7 +422,8 @@ def _forward_scalar(params: MuscleParameters, pressure: float, length: float):
     return _record_scalar(params, pressure, length, phi, status)
 
 
-def _common_case_scalar(params, pressure, length):
+def _common_case_scalar(params, pressure, length,
+                        sin=math.sin, cos=math.cos, sqrt=math.sqrt, tan=math.tan):
     """The common case in three or four evaluations of G; None where the search must decide.
 
     A muscle above its inflation pressure whose fibres hold the barrel: from the lower
@@ -431,6 +434,7 @@ def _common_case_scalar(params, pressure, length):
     :func:`coefficients` as locals, G and G' (:func:`reduced_equation`) written out,
     each sine and cosine once, no bookkeeping for the cases the search handles. (Each
     call and tuple costs a few per cent of a solve that fsolve is measured against.)
+    (The math functions are bound as defaults: local names, a lookup less each.)
     At the first sign of anything else (the first root slack, G falling past the lower
     end, a step leaving the bracket, no convergence in ``_POLISH_ITERATIONS`` steps) it
     returns None and the search starts afresh. The tests hold the two to agree.
@@ -444,8 +448,8 @@ def _common_case_scalar(params, pressure, length):
     # the lower end (_lower_end_scalar)
     if stretch < 1.0:
         # the series guess of phi0, where the fibres are still slack
-        x = math.sqrt(_taut_angle_guess_squared(stretch))
-        sin_x = math.sin(x)
+        x = sqrt(_taut_angle_guess_squared(stretch))
+        sin_x = sin(x)
         if not (x < _UPPER and stretch * x - sin_x <= 0.0):
             return None
         evaluate = True                      # G there is the loop's first evaluation
@@ -460,7 +464,7 @@ def _common_case_scalar(params, pressure, length):
     previous_x = previous_slope = step = 0.0
     for _ in range(_POLISH_ITERATIONS):
         if evaluate:
-            cos_x = math.cos(x)
+            cos_x = cos(x)
             # G and G' at x: reduced_equation with the small-angle terms, written out
             if x >= SMALL_ANGLE:
                 sin_minus_phi_cos = sin_x - x * cos_x
@@ -507,7 +511,7 @@ def _common_case_scalar(params, pressure, length):
         if not lo < new < hi:
             return None
         previous_x, previous_slope, x = x, slope, new
-        sin_x = math.sin(x)
+        sin_x = sin(x)
     else:
         return None
     phi = x - step
@@ -518,12 +522,14 @@ def _common_case_scalar(params, pressure, length):
     # the record, as _record_scalar makes it: equations (8), (7), (6), (5), written out
     # from geometry with the constants already at hand
     _, fibre_stiffness, _, fibre_count, ri = params.geometry_constants
-    sin_phi = math.sin(phi)
+    sin_phi = sin(phi)
     radius = 0.5 * length / sin_phi
-    tension = fibre_stiffness * (elongation * phi + phi_minus_sin_scalar(phi, sin_phi)) / sin_phi
+    phi_minus_sin = (phi - sin_phi if phi >= SMALL_ANGLE
+                     else small_angle_series(phi, phi * phi)[2])
+    tension = fibre_stiffness * (elongation * phi + phi_minus_sin) / sin_phi
     if not tension > 0.0:
         return None
-    max_radius = r0 + 0.5 * length * math.tan(0.5 * phi)
+    max_radius = r0 + 0.5 * length * tan(0.5 * phi)
     force = fibre_count * tension - pressure * _PI * max_radius * max_radius
     strain = (max_radius - ri) / ri
     status = (Status.NO_PULL if force <= 0.0 else
