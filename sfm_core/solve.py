@@ -296,17 +296,28 @@ def _taylor_model_step(x, g, slope, fibre, sin_x, cos_x):
 
 
 def _taylor_model_step_array(x, g, slope, fibre, sin_x, cos_x):
-    """:func:`_taylor_model_step` over arrays (a fixed number of Newton steps)."""
+    """:func:`_taylor_model_step` over arrays (until every point has converged)."""
     c2 = 0.5 * fibre * sin_x
     c3 = fibre * cos_x / 6.0
     with np.errstate(divide='ignore', invalid='ignore'):
-        d = np.where(c2 > 0.0,
-                     -2.0 * g / (slope + np.sqrt(slope * slope - 4.0 * g * c2)),
-                     np.cbrt(-g / c3) + np.sqrt(np.maximum(-slope, 0.0) / c3))
-        d = np.where((c2 > 0.0) | (c3 > 0.0), d, np.nan)
+        d = -2.0 * g / (slope + np.sqrt(slope * slope - 4.0 * g * c2))
+        tube = np.flatnonzero(~(c2 > 0.0))
+        if tube.size:                     # the straight tube (or no start: NaN)
+            t_g, t_slope, t_c3 = g[tube], slope[tube], c3[tube]
+            d[tube] = np.where(t_c3 > 0.0, np.cbrt(-t_g / t_c3)
+                               + np.sqrt(np.maximum(-t_slope, 0.0) / t_c3), np.nan)
+        active = np.arange(d.size)
         for _ in range(_TAYLOR_ITERATIONS):
-            d = d - ((g + d * (slope + d * (c2 + d * c3)))
-                     / (slope + d * (2.0 * c2 + 3.0 * d * c3)))
+            da, ga, sa, c2a, c3a = d[active], g[active], slope[active], c2[active], c3[active]
+            cubic_slope = sa + da * (2.0 * c2a + 3.0 * da * c3a)
+            step = (ga + da * (sa + da * (c2a + da * c3a))) / cubic_slope
+            da = da - step
+            d[active] = da
+            # the scalar's test: a step more would change nothing for the others
+            active = active[step * step * (c2a + 3.0 * c3a * da) > _TAYLOR_ERROR
+                            * cubic_slope * da]
+            if not active.size:
+                break
     return x + d
 
 
@@ -848,7 +859,7 @@ def _solve_phi_array(coeffs, below_membrane):
         if at_zero.any():
             new[at_zero] = np.minimum(np.cbrt(-6.0 * g[at_zero] / fibre[at_zero]),
                                       0.5 * hi[at_zero])
-        falling = ~rising & (x > 0.0) & (g < 0.0) & ~seen
+        falling = ~rising & (x > 0.0) & (g < 0.0) & ~seen & ~model_first
         skip = np.zeros(active.size, dtype=bool)
         try_model = np.flatnonzero(falling & ~model_tried)
         if try_model.size:
