@@ -792,6 +792,45 @@ def _polish_array(x, coeffs, previous_slope, previous_x):
     return phi, status
 
 
+def _common_case_array(coeffs, lo, lo_slope, x):
+    """:func:`_common_case_scalar`'s Halley steps over arrays: phi, NaN where they stop.
+
+    From the model's roots ``x`` (one step from the lower ends ``lo``, where G' is
+    ``lo_slope``): the search's steps as long as G rises and each step stays in the
+    bracket, with no more bookkeeping than they need. NaN marks a point that the
+    search must take from its start.
+    """
+    phi = np.full(x.size, np.nan)
+    index = np.arange(x.size)
+    lo, hi = lo.copy(), np.full(x.size, _UPPER)
+    previous_x, previous_slope = lo.copy(), lo_slope
+    for _ in range(_POLISH_ITERATIONS):
+        g, slope = _evaluate_array(x, coeffs)
+        positive = g > 0.0
+        hi = np.where(positive, x, hi)
+        lo = np.where(positive, lo, x)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            step = g / slope
+            from_tube = previous_x > 0.0       # no bend from the straight tube's series
+            bend = np.where(from_tube, (slope - previous_slope)
+                            / ((x - previous_x) * slope), 0.0)
+            curvature = np.where(from_tube, np.abs(bend), np.inf)
+            size = np.abs(step)
+            rising = slope > 0.0
+            done = rising & ((size <= _TOLERANCE * x) | (
+                (size <= _LOCAL_STEP * x) & (curvature * size * size <= _TOLERANCE2 * x)))
+            last = x - step
+            phi[index[done]] = np.where((lo < last) & (last < hi), last, x)[done]
+            new = x - _halley_array(step, bend)
+        going = np.flatnonzero(rising & ~done & (lo < new) & (new < hi))
+        if not going.size:
+            break
+        index, coeffs = index[going], _take(coeffs, going)
+        previous_x, previous_slope, x = x[going], slope[going], new[going]
+        lo, hi = lo[going], hi[going]
+    return np.where(phi > _RESOLVED, np.nan, phi)
+
+
 def _solve_phi_array(coeffs, below_membrane):
     """:func:`_solve_phi_scalar` over 1-d arrays of coefficients, step for step."""
     n = coeffs.stretch.size
@@ -813,7 +852,27 @@ def _solve_phi_array(coeffs, below_membrane):
     active = np.flatnonzero(status == Status.NOT_CONVERGED)
     c = _take(coeffs, active)
     fibre = np.broadcast_to(c.fibre, (active.size,))
-    x, lo, g, slope = lo[active], lo[active], g[active], slope[active]
+    lo, g, slope = lo[active], g[active], slope[active]
+    # the first step: to the root of the fibre model's Taylor cubic, as in the scalar
+    # search, where it lands below the middle of the bracket (see _taylor_model_step)
+    sin_lo, cos_lo, _ = _trig_array(lo)
+    pending = _taylor_model_step_array(lo, g, slope, fibre, sin_lo, cos_lo)
+    model_first = (lo < pending) & (pending < 0.5 * (lo + _UPPER))
+    # the common case (_common_case_array) first; the search below takes the rest
+    common = np.flatnonzero(model_first)
+    if common.size:
+        found = _common_case_array(_take(c, common), lo[common], slope[common],
+                                   pending[common])
+        solved = ~np.isnan(found)
+        phi[active[common[solved]]] = found[solved]
+        status[active[common[solved]]] = Status.OK
+        rest = np.ones(active.size, dtype=bool)
+        rest[common[solved]] = False
+        rest = np.flatnonzero(rest)
+        active, c, fibre = active[rest], _take(c, rest), fibre[rest]
+        lo, g, slope = lo[rest], g[rest], slope[rest]
+        pending, model_first = pending[rest], model_first[rest]
+    x = lo.copy()
     bracketed = below_membrane[active].copy()
     hi = np.full(active.size, _UPPER)
     seen = np.zeros(active.size, dtype=bool)          # a point with G > 0 found
@@ -821,11 +880,6 @@ def _solve_phi_array(coeffs, below_membrane):
     model_tried = np.zeros(active.size, dtype=bool)
     curvature = np.full(active.size, np.inf)
     bend = np.zeros(active.size)
-    # the first step where G rises: to the fibre model's root, as in the scalar search
-    # (where it falls the loop's falling case takes the same model step)
-    sin_lo, cos_lo, _ = _trig_array(lo)
-    pending = _taylor_model_step_array(lo, g, slope, fibre, sin_lo, cos_lo)
-    model_first = (lo < pending) & (pending < 0.5 * (lo + hi))   # see _taylor_model_step
     for _ in range(MAX_ITERATIONS):
         if not active.size:
             break
