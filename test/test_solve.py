@@ -318,8 +318,8 @@ def build(prototype, m):
 # the reduced equation loses digits to cancellation (a known limit, see the README).
 @given(m=muscles, pressure=st.one_of(st.floats(-1e5, 0), st.floats(100, 2e6)),
        contraction=st.floats(-0.05, 0.4))
-def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual, m,
-                                                       pressure, contraction):
+def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual, reference,
+                                                       m, pressure, contraction):
     params = build(prototype, m)
     length = params.initial_length * (1 - contraction)
     record = solve_force(params, pressure, length)
@@ -341,7 +341,10 @@ def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual
     np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-12)
     scan = first_root_by_scan(params, pressure, length)
     if record.status.has_equilibrium:
-        assert max(exact_residual(params, record)) <= 1e-9
+        # where the terms of eq. (4) nearly cancel (a few hundred Pa, not pulling), one
+        # ulp of phi leaves ~3e-10 of it: there phi must be the 40-digit root to a few ulps
+        assert max(exact_residual(params, record)) <= 1e-9 or record.phi == pytest.approx(
+            reference(params, pressure, length, record.phi)['phi'], rel=1e-15, abs=0)
         if scan is not None:
             # no root of eq. (4) lies before the one returned (the scan evaluates the
             # paper's form in double precision, which loses 2 log10(1/phi) digits)
