@@ -552,10 +552,9 @@ def _common_case_scalar(params, pressure, length,
 
 def _branch_scalar(phi, coeffs, length, params):
     sin_phi, cos_phi = math.sin(phi), math.cos(phi)
-    terms = ((sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
-             if phi >= SMALL_ANGLE else small_angle_series(phi, phi * phi))
-    return equilibrium_pressure(phi, sin_phi, cos_phi, terms, math.tan(0.5 * phi), coeffs,
-                                length, params)
+    return equilibrium_pressure(phi, sin_phi, cos_phi,
+                                small_angle_terms_scalar(phi, sin_phi, cos_phi),
+                                math.tan(0.5 * phi), coeffs, length, params)
 
 
 def _inverse_scalar(params, target, length, max_pressure):
@@ -590,17 +589,13 @@ def _inverse_scalar(params, target, length, max_pressure):
     for _ in range(MAX_ITERATIONS):
         step = h / slope if slope > 0.0 else _NAN
         # a tiny step ends it, bracketed or not: Newton may close in from one side
-        # (_converged, inlined)
-        size = step if step >= 0.0 else -step
-        if size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
-                                      and curvature * size * size <= _TOLERANCE2 * x):
+        if _converged(step, x, curvature):
             if lo < x - step < hi:
                 # p at the last Newton step, to first order: the step is below 1e-7 x
                 x, pressure = x - step, pressure - pressure_slope * step
             break
         upper = hi if bracketed else cap
-        factor = 1.0 - 0.5 * step * bend        # _halley, inlined
-        newton = x - (step / factor if 0.5 < factor < 2.0 else step)
+        newton = x - _halley(step, bend)
         if lo < newton < upper and (bracketed or cap == _UPPER):
             new = newton
         elif x == 0.0:
