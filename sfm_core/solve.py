@@ -425,17 +425,17 @@ def _forward_scalar(params: MuscleParameters, pressure: float, length: float):
     # comparisons, not math.isfinite: NaN fails them too, and they cost less than calls
     if not (-_INF < pressure < _INF and 0.0 < length < _INF):
         return _record_scalar(params, pressure, length, _NAN, Status.INVALID_INPUT)
-    record = _common_case_scalar(params, pressure, length)
-    if record is not None:
-        return record
+    phi = _common_case_scalar(params, pressure, length)
+    if phi == phi:
+        return _record_scalar(params, pressure, length, phi, _OK)
     coeffs = coefficients(params, pressure, length)
     phi, status = _solve_phi_scalar(coeffs, pressure < params.membrane_pressure)
     return _record_scalar(params, pressure, length, phi, status)
 
 
 def _common_case_scalar(params, pressure, length,
-                        sin=math.sin, cos=math.cos, sqrt=math.sqrt, tan=math.tan):
-    """The common case in three or four evaluations of G; None where the search must decide.
+                        sin=math.sin, cos=math.cos, sqrt=math.sqrt):
+    """The common case in three or four evaluations of G: phi, NaN where the search decides.
 
     A muscle above its inflation pressure whose fibres hold the barrel: from the lower
     end the fibre model's root lands within ~1e-4 of the root (at a few per cent of
@@ -448,12 +448,12 @@ def _common_case_scalar(params, pressure, length,
     (The math functions are bound as defaults: local names, a lookup less each.)
     At the first sign of anything else (the first root slack, G falling past the lower
     end, a step leaving the bracket, no convergence in ``_POLISH_ITERATIONS`` steps) it
-    returns None and the search starts afresh. The tests hold the two to agree.
+    returns NaN and the search starts afresh. The tests hold the two to agree.
     """
     quarter_k, cap_stretch, r0, fibre_sum, l0 = params.equation_constants
     cap_push = pressure * r0
     if not cap_stretch < cap_push:
-        return None                          # at or below the inflation pressure
+        return _NAN                          # at or below the inflation pressure
     rubber, push, fibre = quarter_k * length, 0.25 * length * pressure, fibre_sum / length
     stretch, elongation = length / l0, (length - l0) / l0
     # the lower end (_lower_end_scalar)
@@ -462,7 +462,7 @@ def _common_case_scalar(params, pressure, length,
         x = sqrt(_taut_angle_guess_squared(stretch))
         sin_x = sin(x)
         if not (x < _UPPER and stretch * x - sin_x <= 0.0):
-            return None
+            return _NAN
         evaluate = True                      # G there is the loop's first evaluation
     else:
         # the straight tube: G(0+) and G'(0+) from their series
@@ -495,14 +495,14 @@ def _common_case_scalar(params, pressure, length,
         if at_lower_end:
             # G < 0 there, or the first root is slack; step to the fibre model's root
             if not g < 0.0:
-                return None
+                return _NAN
             new = _taylor_model_step(x, g, slope, fibre, sin_x, cos_x)
             if not new < 0.5 * (lo + hi):     # as in the search: see _taylor_model_step
-                return None
+                return _NAN
             at_lower_end = False
         else:
             if not slope > 0.0:
-                return None
+                return _NAN
             if g > 0.0:
                 hi = x
             else:
@@ -520,34 +520,13 @@ def _common_case_scalar(params, pressure, length,
             factor = 1.0 - 0.5 * step * bend                                # _halley
             new = x - (step / factor if 0.5 < factor < 2.0 else step)
         if not lo < new < hi:
-            return None
+            return _NAN
         previous_x, previous_slope, x = x, slope, new
         sin_x = sin(x)
     else:
-        return None
+        return _NAN
     phi = x - step
-    if not lo < phi < hi:
-        phi = x
-    if phi > _RESOLVED:
-        return None
-    # the record, as _record_scalar makes it: equations (8), (7), (6), (5), written out
-    # from geometry with the constants already at hand
-    _, fibre_stiffness, _, fibre_count, ri = params.geometry_constants
-    sin_phi = sin(phi)
-    radius = 0.5 * length / sin_phi
-    phi_minus_sin = (phi - sin_phi if phi >= SMALL_ANGLE
-                     else small_angle_series(phi, phi * phi)[2])
-    tension = fibre_stiffness * (elongation * phi + phi_minus_sin) / sin_phi
-    if not tension > 0.0:
-        return None
-    max_radius = r0 + 0.5 * length * tan(0.5 * phi)
-    force = fibre_count * tension - pressure * _PI * max_radius * max_radius
-    strain = (max_radius - ri) / ri
-    status = (Status.NO_PULL if force <= 0.0 else
-              Status.STRAIN_LIMIT if strain > params.max_strain else _OK)
-    return tuple.__new__(Equilibrium, (force, pressure, length, -elongation, phi, radius,
-                                       2.0 * radius * phi, tension, max_radius, strain,
-                                       status))
+    return phi if lo < phi < hi else x
 
 
 def _branch_scalar(phi, coeffs, length, params):

@@ -234,11 +234,11 @@ def test_the_working_range_takes_the_common_case_path_to_the_searched_root(proto
         for contraction in np.linspace(-0.02, 0.3, 17):
             length = prototype.initial_length * (1 - contraction)
             fast = _common_case_scalar(prototype, pressure, length)
-            assert fast is not None, (pressure, contraction)
+            assert not math.isnan(fast), (pressure, contraction)
             phi, status = _solve_phi_scalar(coefficients(prototype, pressure, length),
                                             pressure < prototype.membrane_pressure)
             assert status is Status.OK
-            assert fast.phi == pytest.approx(phi, rel=1e-14, abs=0)
+            assert fast == pytest.approx(phi, rel=1e-14, abs=0)
 
 
 # -- arrays -------------------------------------------------------------------------
@@ -332,11 +332,6 @@ def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual
         coefficients(params, pressure, length), pressure < params.membrane_pressure))
     assert searched.status is record.status
     np.testing.assert_allclose(searched.phi, record.phi, rtol=1e-14)
-    if record.status.has_equilibrium:
-        # and its record is the one _record_scalar makes at its angle
-        remade = _record_scalar(params, pressure, length, record.phi, Status.OK)
-        assert remade.status is record.status
-        np.testing.assert_allclose(remade[:-1], record[:-1], rtol=1e-15)
     # both paths stop at G's rounding floor, which here can reach 1e-13 in phi
     np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-12)
     scan = first_root_by_scan(params, pressure, length)
