@@ -17,3 +17,4 @@ muscle_node:
     fibre_youngs_modulus: 7.0e+10  # Ef [Pa]    estimate
     fibre_area: 2.0e-7             # Af [m^2]   estimate
     max_strain: 4.5                # admissible hoop strain, ratio [1]
+    max_fibre_strain: 0.02         # admissible fibre strain, ratio [1] (aramid, glass)

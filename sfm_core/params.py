@@ -61,6 +61,25 @@ def prototype_file() -> Path:
                      + ', '.join(str(c) for c in candidates))
 
 
+class ModelConstants(NamedTuple):
+    """A muscle's constants as the equations use them.
+
+    Floats only: the compiled kernel takes this record as it is.
+    """
+
+    quarter_membrane: float     # k / 4 = E s / (2 ri)          [Pa]
+    cap_stretch: float          # K_r = E s (r0 - ri) / ri      [N/m]
+    end_cap_radius: float       # r0                            [m]
+    chamber_radius: float       # ri                            [m]
+    initial_length: float       # l0                            [m]
+    fibre_stiffness: float      # Ef Af                         [N]
+    fibre_sum: float            # S Ef Af                       [N]
+    fibre_count: float          # N                             [1]
+    inflation_pressure: float   # K_r / r0                      [Pa]
+    max_strain: float           # admissible hoop strain        [1]
+    max_fibre_strain: float     # admissible fibre strain       [1]
+
+
 class ParameterSpec(NamedTuple):
     """What one model parameter is, in which unit, and which values it may take."""
 
@@ -103,6 +122,8 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec('max_strain', 'eps_max', '1',
                   'admissible hoop strain of the rubber, a ratio (4.5 means 450 %)',
                   1e-6, 1000.0),
+    ParameterSpec('max_fibre_strain', 'eps_f', '1',
+                  'admissible strain of the fibres, a ratio (0.02 means 2 %)', 1e-6, 10.0),
 )
 
 SPECS_BY_NAME: Mapping[str, ParameterSpec] = {spec.name: spec for spec in PARAMETER_SPECS}
@@ -153,6 +174,9 @@ class MuscleParameters:
         Af, cross-section area of one fibre.
     max_strain : float [1]
         Admissible hoop strain of the rubber as a ratio (4.5 means 450 %).
+    max_fibre_strain : float [1]
+        Admissible strain of the fibres, T / (Ef Af), as a ratio (0.02 means 2 %,
+        typical of aramid and glass fibres).
 
     Raises
     ------
@@ -170,6 +194,7 @@ class MuscleParameters:
     fibre_youngs_modulus: float
     fibre_area: float
     max_strain: float
+    max_fibre_strain: float
 
     def __post_init__(self) -> None:
         for spec in PARAMETER_SPECS:
@@ -224,17 +249,13 @@ class MuscleParameters:
         return self.cap_stretch_stiffness / self.end_cap_radius
 
     @functools.cached_property
-    def equation_constants(self) -> tuple[float, float, float, float, float]:
-        """(k / 4, K_r, r0, S Ef Af, l0): what the reduced equation needs, in one lookup."""
-        return (0.25 * self.membrane_pressure, self.cap_stretch_stiffness,
-                self.end_cap_radius, self.fibre_projection_sum * self.fibre_stiffness,
-                self.initial_length)
-
-    @functools.cached_property
-    def geometry_constants(self) -> tuple[float, float, float, int, float]:
-        """(l0, Ef Af, r0, N, ri): what an equilibrium's geometry needs, in one lookup."""
-        return (self.initial_length, self.fibre_stiffness, self.end_cap_radius,
-                self.fibre_count, self.chamber_radius)
+    def constants(self) -> 'ModelConstants':
+        """The derived constants the solver kernel needs, as one record of floats."""
+        return ModelConstants(
+            0.25 * self.membrane_pressure, self.cap_stretch_stiffness, self.end_cap_radius,
+            self.chamber_radius, self.initial_length, self.fibre_stiffness,
+            self.fibre_projection_sum * self.fibre_stiffness, float(self.fibre_count),
+            self.inflation_pressure, self.max_strain, self.max_fibre_strain)
 
     def replace(self, **changes: Any) -> 'MuscleParameters':
         """Return a validated copy with ``changes`` applied (names as in the schema)."""
