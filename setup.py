@@ -12,7 +12,7 @@ setup(
     description='Static model of the straight-fibres pneumatic muscle, served to ROS 2',
     packages=['sfm_core', 'sfm_ros'],
     python_requires='>=3.10',
-    install_requires=['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6'],
+    install_requires=['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6', 'numba>=0.60'],
     extras_require={'plot': ['matplotlib>=3.7']},
     data_files=[('share/sfm_muscle/config', ['config/prototype.yaml'])],
     entry_points={'console_scripts': ['sfm = sfm_core.cli:main',

@@ -22,8 +22,13 @@ Progress = Callable[[int, int], None]
 
 
 def _pulling_force(record: Equilibrium) -> np.ndarray:
-    """Force where an equilibrium holds (negative where the muscle would push), else NaN."""
-    valid = np.isin(record.status, (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT))
+    """Force where an equilibrium holds (negative where the muscle would push), else NaN.
+
+    Past the fibres' strain limit the values are still the exact equilibrium: they are
+    drawn, as those past the rubber's are.
+    """
+    valid = np.isin(record.status, (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT,
+                                    Status.FIBRE_LIMIT))
     return np.where(valid, record.force, np.nan)
 
 
@@ -437,8 +442,8 @@ def calibrate(params: MuscleParameters, data: Measurements) -> Fit:
     def model(log_products):
         muscle = _with_products(params, *np.exp(log_products))
         record = solve_force(muscle, data.pressure, data.length)
-        pulls = np.isin(record.status, (Status.OK, Status.STRAIN_LIMIT))
-        return np.where(pulls, record.force, 0.0)
+        # the strain limits do not change what the muscle pulls: only the model's limits
+        return np.fmax(_pulling_force(record), 0.0)
 
     def residual(log_products):
         return (model(log_products) - data.force) / scale

@@ -1,4 +1,4 @@
-r"""The seed paper's equations (4)-(8), and the one scalar equation they reduce to.
+r"""The seed paper's equations (4)-(8), and the equilibrium curve they reduce to.
 
 For a gauge pressure p and an imposed length l the five unknowns are the force F, the
 fibre tension T, the fibre length lf, the arc radius R and its half-angle phi:
@@ -10,196 +10,160 @@ fibre tension T, the fibre length lf, the arc radius R and its half-angle phi:
     (7)  R phi - lf / 2 = 0
     (8)  R sin phi - l / 2 = 0
 
-with S = sum of cos(2 pi n / N) over |n| <= N/4. Equations (8), (7), (6) give R, lf and T
-explicitly in phi, (5) gives F; what remains is (4) in phi alone. Divided by l (so that
-it keeps its scale as l changes) it reads
+with S = sum of cos(2 pi n / N) over |n| <= N/4. For a fixed length, (8), (7) and (6)
+give R = l / (2 sin phi), lf = l phi / sin phi and T = Ef Af (lf / l0 - 1) in phi, and
+(4), divided by l, is linear in p:
 
-    G(phi) = (l k / 4) a(phi) - (l p / 4) d(phi) + K_r b(phi) - p r0
-             + (S Ef Af / l) (l phi / l0 - sin phi)                         [N/m]
+    M(phi) - p P(phi) = 0,   M = (l k / 4) a + K_r b + S T sin(phi) / l,
+                             P = (l / 4) d + r0,
 
 with k = 2 E s / ri, K_r = E s (r0 - ri) / ri and the shape functions
+a = (sin phi - phi cos phi) / sin^2 phi, d = (phi - sin phi cos phi) / sin^2 phi,
+b = phi / sin phi. So each angle has one pressure, p = M / P, and with (5) one force:
+that is the **equilibrium curve** of the length, along which the solver searches
+(:func:`curve_point`). The forward solve finds where its pressure is p, the inverse
+where its force is F.
 
-    a = (sin phi - phi cos phi) / sin^2 phi,   d = (phi - sin phi cos phi) / sin^2 phi,
-    b = phi / sin phi.
-
-The last term is S T sin phi / l, so its sign is the sign of the fibre tension.
-
-Everything here is plain arithmetic over the values handed in, so one definition serves
-Python floats (with :mod:`math`) and numpy arrays alike; the callers in :mod:`solve`
-supply sin and cos and the three differences that lose digits at small phi
-(:func:`small_angle_terms_scalar` / :func:`small_angle_terms_array`).
+Everything here is plain arithmetic on floats with :mod:`math`, so that
+:mod:`sfm_core.solve`'s kernel can be compiled by numba as it is.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
-from .params import MuscleParameters
+from .params import ModelConstants, MuscleParameters
 
-# Below this angle the differences sin - phi cos, phi - sin cos and phi - sin are taken
-# from their Taylor series: the closed forms lose about 2 log10(1/phi) digits there, the
-# series (to phi^11) are exact to rounding for phi < 0.1.
-SMALL_ANGLE = 0.1
-_PI = math.pi
+# Below this angle the shape functions come from their Taylor series: the closed forms
+# lose about 2 log10(1/phi) digits to cancellation there; the series (to phi^15) are
+# exact to rounding below it.
+SMALL_ANGLE = 0.25
 
 
-def small_angle_series(phi, phi2):
-    """Taylor series of (sin - phi cos, phi - sin cos, phi - sin) at small phi (phi2 = phi^2).
+class CurvePoint(NamedTuple):
+    """The equilibrium curve of one length at one angle phi, with its slopes."""
 
-    Exact to rounding for phi < ``SMALL_ANGLE``.
+    pressure: float           # p = M / P                               [Pa]
+    pressure_slope: float     # dp / dphi                               [Pa/rad]
+    force: float              # F = N T - p pi r_max^2, eq. (5)         [N]
+    force_slope: float        # dF / dphi                               [N/rad]
+
+
+def shape_functions(phi: float):
+    """The shape functions ``(a, d, b - 1, a', d', sin phi, cos phi)`` at 0 <= phi <= pi / 2.
+
+    b - 1 = (phi - sin phi) / sin phi is returned rather than b because it is what the
+    fibre strain needs without cancellation. At phi = 0 they are their limits.
     """
-    phi3 = phi * phi2
-    sin_minus_phi_cos = phi3 * (1 / 3 - phi2 * (1 / 30 - phi2 * (1 / 840 - phi2 * (
-        1 / 45360 - phi2 / 3991680))))
-    phi_minus_sin_cos = phi3 * (2 / 3 - phi2 * (2 / 15 - phi2 * (4 / 315 - phi2 * (
-        2 / 2835 - phi2 * 4 / 155925))))
-    phi_minus_sin = phi3 * (1 / 6 - phi2 * (1 / 120 - phi2 * (1 / 5040 - phi2 * (
-        1 / 362880 - phi2 / 39916800))))
-    return sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin
-
-
-def small_angle_terms_scalar(phi: float, sin_phi: float, cos_phi: float):
-    """``(sin - phi cos, phi - sin cos, phi - sin)`` of a float, accurate at any phi."""
     if phi < SMALL_ANGLE:
-        return small_angle_series(phi, phi * phi)
-    return sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi
-
-
-def phi_minus_sin_scalar(phi: float, sin_phi: float) -> float:
-    """``phi - sin phi`` of a float, accurate at any phi (the last of the three terms)."""
-    return phi - sin_phi if phi >= SMALL_ANGLE else small_angle_series(phi, phi * phi)[2]
-
-
-def small_angle_terms_array(phi: np.ndarray, sin_phi: np.ndarray, cos_phi: np.ndarray):
-    """The same as :func:`small_angle_terms_scalar`, elementwise over arrays."""
-    closed = (sin_phi - phi * cos_phi, phi - sin_phi * cos_phi, phi - sin_phi)
-    small = phi < SMALL_ANGLE
-    if not small.any():
-        return closed
-    series = small_angle_series(phi, phi * phi)
-    return tuple(np.where(small, s, c) for s, c in zip(series, closed))
-
-
-class Coefficients(NamedTuple):
-    """The constants of G(phi) for one (pressure, length) pair, or arrays of them.
-
-    Built once per solve (:func:`coefficients`) so that each evaluation of G is a
-    handful of multiplications.
-    """
-
-    rubber: Any        # l k / 4                  [N/m]
-    push: Any          # l p / 4                  [N/m]
-    cap_stretch: Any   # K_r = E s (r0 - ri) / ri [N/m]
-    cap_push: Any      # p r0                     [N/m]
-    fibre: Any         # S Ef Af / l              [N/m]
-    stretch: Any       # l / l0                   [1]
-    elongation: Any    # (l - l0) / l0            [1]
-
-
-def coefficients(params: MuscleParameters, pressure, length) -> Coefficients:
-    """The :class:`Coefficients` of G at gauge pressure [Pa] and length [m]."""
-    quarter_k, cap_stretch, r0, fibre_sum, l0 = params.equation_constants
-    # tuple.__new__: a NamedTuple's own __new__ costs twice as much, once per solve
-    return tuple.__new__(Coefficients, (quarter_k * length, 0.25 * length * pressure,
-                                        cap_stretch, pressure * r0, fibre_sum / length,
-                                        length / l0, (length - l0) / l0))
-
-
-def reduced_equation(phi, sin_phi, cos_phi, terms, coeffs: Coefficients):
-    """G(phi) and dG/dphi, equation (4) with (6)-(8) substituted, divided by l [N/m].
-
-    Parameters
-    ----------
-    phi, sin_phi, cos_phi : numeric [rad], [1], [1]
-        The half-angle and its sine and cosine; 0 < phi < pi.
-    terms : tuple
-        ``small_angle_terms_*(phi, sin_phi, cos_phi)``.
-    coeffs : Coefficients
-
-    Returns
-    -------
-    (G, dG/dphi) : numeric [N/m], [N/m/rad]
-    """
-    rubber, push, cap_stretch, cap_push, fibre, stretch, elongation = coeffs
-    sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = terms
+        x = phi * phi
+        a = phi * (1 / 3 + x * (7 / 90 + x * (31 / 2520 + x * (127 / 75600 + x * (
+            73 / 342144 + x * (1414477 / 54486432000 + x * 8191 / 2668723200))))))
+        d = phi * (2 / 3 + x * (4 / 45 + x * (4 / 315 + x * (8 / 4725 + x * (
+            4 / 18711 + x * (5528 / 212837625 + x * 8 / 2606175))))))
+        b_minus_1 = x * (1 / 6 + x * (7 / 360 + x * (31 / 15120 + x * (127 / 604800 + x * (
+            73 / 3421440 + x * (1414477 / 653837184000 + x * 8191 / 37362124800))))))
+        a_slope = 1 / 3 + x * (7 / 30 + x * (31 / 504 + x * (127 / 10800 + x * (
+            73 / 38016 + x * (1414477 / 4953312000 + x * 8191 / 205286400)))))
+        d_slope = 2 / 3 + x * (4 / 15 + x * (4 / 63 + x * (8 / 675 + x * (
+            4 / 2079 + x * (5528 / 19348875 + x * 8 / 200475)))))
+        return a, d, b_minus_1, a_slope, d_slope, math.sin(phi), math.cos(phi)
+    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
     inv_sin = 1.0 / sin_phi
-    a = sin_minus_phi_cos * inv_sin * inv_sin
-    # the rubber's and the pressure's barrel terms, (l k / 4) a - (l p / 4) d
-    barrel = rubber * a - push * phi_minus_sin_cos * inv_sin * inv_sin
-    # l phi / l0 - sin phi, split so that l ~ l0 and small phi lose no digits
-    fibre_stretch = elongation * phi + phi_minus_sin
-    value = barrel + cap_stretch * phi * inv_sin - cap_push + fibre * fibre_stretch
-    # with a' = (phi - 2 cos a) / sin, d' = 2 - 2 cos d / sin and b' = a
-    slope = (inv_sin * (rubber * phi - 2.0 * cos_phi * barrel) - 2.0 * push
-             + cap_stretch * a + fibre * (stretch - cos_phi))
-    return value, slope
+    a = (sin_phi - phi * cos_phi) * inv_sin * inv_sin
+    d = (phi - sin_phi * cos_phi) * inv_sin * inv_sin
+    return (a, d, (phi - sin_phi) * inv_sin, (phi - 2.0 * cos_phi * a) * inv_sin,
+            2.0 - 2.0 * cos_phi * d * inv_sin, sin_phi, cos_phi)
 
 
-def geometry(phi, sin_phi, phi_minus_sin, pressure, length, params: MuscleParameters,
-             tan_half):
-    """The other four unknowns at an equilibrium angle, from equations (8), (7), (6), (5).
+def fibre_strain(c: ModelConstants, length: float, b_minus_1: float) -> float:
+    """The fibre strain lf / l0 - 1 = T / (Ef Af) [1], eq. (6) with lf = l b from (7), (8)."""
+    return (length - c.initial_length) / c.initial_length * (1.0 + b_minus_1) + b_minus_1
 
-    ``phi_minus_sin`` (the last of the small-angle terms) and ``tan_half``,
-    tan(phi / 2), are passed in like sin so that floats and arrays share this
-    definition.
 
-    Returns
-    -------
-    (curvature_radius [m], fibre_length [m], fibre_tension [N], force [N],
-     max_radius [m], max_strain [1])
+def curve_point(c: ModelConstants, length: float, phi: float) -> CurvePoint:
+    """The equilibrium curve of ``length`` [m] at the angle ``phi`` [rad], 0 <= phi <= pi/2.
+
+    The pressure p at which phi is an equilibrium (eq. 4 solved for p), the force F
+    there (eq. 5), and their derivatives along the curve.
     """
-    l0, fibre_stiffness, r0, fibre_count, ri = params.geometry_constants
-    curvature_radius = 0.5 * length / sin_phi                            # (8)
-    fibre_length = 2.0 * curvature_radius * phi                           # (7)
-    # (6): T = Ef Af (lf / l0 - 1) = Ef Af (l phi / l0 - sin phi) / sin phi
-    fibre_tension = fibre_stiffness * ((length - l0) / l0 * phi + phi_minus_sin) / sin_phi
-    # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
-    max_radius = r0 + 0.5 * length * tan_half
-    force = fibre_count * fibre_tension - pressure * _PI * max_radius * max_radius  # (5)
-    max_strain = (max_radius - ri) / ri
-    return curvature_radius, fibre_length, fibre_tension, force, max_radius, max_strain
-
-
-def equilibrium_pressure(phi, sin_phi, cos_phi, terms, tan_half, coeffs: Coefficients,
-                         length, params: MuscleParameters):
-    """Equation (4) solved for p at a given angle, with the force it implies.
-
-    G is linear in p, G = M(phi) - p P(phi), so each angle phi on the equilibrium curve
-    of a length l has one pressure p = M / P. The inverse solves walk along this curve.
-    ``coeffs`` are ``coefficients(params, 0.0, length)``: the terms of G without p.
-
-    Returns
-    -------
-    (pressure [Pa], dpressure/dphi [Pa/rad], force [N], dforce/dphi [N/rad])
-        The force is equation (5) at that pressure; the derivatives are along the curve.
-    """
-    rubber, _, cap_stretch, _, fibre, stretch, elongation = coeffs
-    sin_minus_phi_cos, phi_minus_sin_cos, phi_minus_sin = terms
-    inv_sin = 1.0 / sin_phi
-    a = sin_minus_phi_cos * inv_sin * inv_sin
-    d = phi_minus_sin_cos * inv_sin * inv_sin
+    a, d, b_minus_1, a_slope, d_slope, sin_phi, cos_phi = shape_functions(phi)
     quarter_length = 0.25 * length
-    fibre_stretch = elongation * phi + phi_minus_sin
-    resisting = rubber * a + cap_stretch * phi * inv_sin + fibre * fibre_stretch   # M
-    resisting_slope = (rubber * (phi - 2.0 * cos_phi * a) * inv_sin + cap_stretch * a
-                       + fibre * (stretch - cos_phi))
-    _, fibre_stiffness, r0, fibre_count, _ = params.geometry_constants
-    pushed = quarter_length * d + r0                                              # P
-    pushed_slope = quarter_length * (2.0 - 2.0 * cos_phi * d * inv_sin)
+    strain = fibre_strain(c, length, b_minus_1)
+    resisting = (length * c.quarter_membrane * a + c.cap_stretch * (1.0 + b_minus_1)
+                 + c.fibre_sum * strain * sin_phi / length)                      # M
+    resisting_slope = (length * c.quarter_membrane * a_slope + c.cap_stretch * a
+                       + c.fibre_sum * (1.0 / c.initial_length - cos_phi / length))  # M'
+    pushed = quarter_length * d + c.end_cap_radius                               # P
     pressure = resisting / pushed
-    pressure_slope = (resisting_slope - pressure * pushed_slope) / pushed
-    # (6) and (5) along the curve: N T = N Ef Af (l phi / l0 - sin phi) / sin phi
-    fibres = fibre_count * fibre_stiffness
-    max_radius = r0 + 0.5 * length * tan_half
-    area = _PI * max_radius * max_radius
-    force = fibres * fibre_stretch * inv_sin - pressure * area
-    force_slope = (fibres * stretch * a - pressure_slope * area
-                   - pressure * 0.5 * _PI * length * max_radius
-                   * (1.0 + tan_half * tan_half))
-    return pressure, pressure_slope, force, force_slope
+    pressure_slope = (resisting_slope - pressure * quarter_length * d_slope) / pushed
+    tan_half = sin_phi / (1.0 + cos_phi)
+    max_radius = c.end_cap_radius + 0.5 * length * tan_half
+    area = math.pi * max_radius * max_radius
+    force = c.fibre_count * c.fibre_stiffness * strain - pressure * area
+    # dT/dphi = Ef Af (l / l0) a; d r_max / dphi = (l / 4) (1 + tan^2(phi / 2))
+    force_slope = (c.fibre_count * c.fibre_stiffness * length / c.initial_length * a
+                   - pressure_slope * area - 2.0 * math.pi * pressure * max_radius
+                   * quarter_length * (1.0 + tan_half * tan_half))
+    return CurvePoint(pressure, pressure_slope, force, force_slope)
+
+
+class State(NamedTuple):
+    """The other unknowns at an equilibrium angle, from equations (8), (7), (6), (5)."""
+
+    curvature_radius: float   # R = l / (2 sin phi)          [m]
+    fibre_length: float       # lf = 2 R phi                 [m]
+    fibre_tension: float      # T = Ef Af (lf / l0 - 1)      [N]
+    force: float              # F = N T - p pi r_max^2       [N]
+    max_radius: float         # r_max = r0 + R (1 - cos phi) [m]
+    max_strain: float         # (r_max - ri) / ri            [1]
+    fibre_strain: float       # T / (Ef Af)                  [1]
+
+
+def state(c: ModelConstants, pressure: float, length: float, phi: float) -> State:
+    """The :class:`State` at an equilibrium angle 0 < phi <= pi / 2."""
+    _, _, b_minus_1, _, _, sin_phi, cos_phi = shape_functions(phi)
+    strain = fibre_strain(c, length, b_minus_1)
+    tension = c.fibre_stiffness * strain
+    # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
+    max_radius = c.end_cap_radius + 0.5 * length * sin_phi / (1.0 + cos_phi)
+    force = c.fibre_count * tension - pressure * math.pi * max_radius * max_radius
+    return State(0.5 * length / sin_phi, length * (1.0 + b_minus_1), tension, force,
+                 max_radius, (max_radius - c.chamber_radius) / c.chamber_radius, strain)
+
+
+def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: float):
+    """``(dF/dl [N/m], dF/dp [N/Pa])`` at an equilibrium, by the implicit function theorem.
+
+    On the curve p = M / P fixes phi, so dphi/dp = 1 / (dp/dphi) and dphi/dl =
+    -(dp/dl) / (dp/dphi); the chain rule through F = N T(phi, l) - p pi r_max(phi, l)^2
+    gives the rest.
+    """
+    a, d, b_minus_1, _, _, sin_phi, cos_phi = shape_functions(phi)
+    point = curve_point(c, length, phi)
+    quarter_length = 0.25 * length
+    # dM/dl and dP/dl at constant phi, from M = (l k / 4) a + K_r b + S Ef Af (phi / l0
+    # - sin phi / l) and P = (l / 4) d + r0
+    pushed = quarter_length * d + c.end_cap_radius
+    pressure_per_length = (c.quarter_membrane * a + c.fibre_sum * sin_phi / length ** 2
+                           - point.pressure * 0.25 * d) / pushed
+    phi_per_pressure = 1.0 / point.pressure_slope
+    phi_per_length = -pressure_per_length * phi_per_pressure
+    tan_half = sin_phi / (1.0 + cos_phi)
+    max_radius = c.end_cap_radius + 0.5 * length * tan_half
+    radius_per_phi = quarter_length * (1.0 + tan_half * tan_half)
+    tension_per_phi = c.fibre_stiffness * length / c.initial_length * a
+    tension_per_length = c.fibre_stiffness * (1.0 + b_minus_1) / c.initial_length
+    push = 2.0 * math.pi * pressure * max_radius
+    force_per_length = (c.fibre_count * (tension_per_length + tension_per_phi * phi_per_length)
+                        - push * (0.5 * tan_half + radius_per_phi * phi_per_length))
+    force_per_pressure = (c.fibre_count * tension_per_phi * phi_per_pressure
+                          - math.pi * max_radius * max_radius
+                          - push * radius_per_phi * phi_per_pressure)
+    return force_per_length, force_per_pressure
 
 
 def paper_terms(params: MuscleParameters, pressure, length, force, fibre_tension,
@@ -211,7 +175,7 @@ def paper_terms(params: MuscleParameters, pressure, length, force, fibre_tension
     convert the parameters) choose the arithmetic: numpy by default; the tests pass
     mpmath's to check solutions in 40 digits, the benchmark math's for its naive fsolve
     (with ``fibre_sum``, S, computed once). This is the paper's form, independent of
-    the reduced equation the solver uses.
+    the equilibrium curve the solver uses.
 
     Returns
     -------
@@ -234,24 +198,3 @@ def paper_terms(params: MuscleParameters, pressure, length, force, fibre_tension
         (R * phi, -lf / 2),
         (R * sin(phi), -length / 2),
     )
-
-
-def residuals(params: MuscleParameters, pressure, length, force, fibre_tension,
-              fibre_length, curvature_radius, phi):
-    """Relative residuals of equations (4)-(8), from :func:`paper_terms`.
-
-    Each residual is divided by the largest magnitude among its equation's terms, so 0
-    is exact and 1e-16 is rounding (double precision: at small phi the paper's form
-    itself loses digits; the tests use 40-digit arithmetic there).
-
-    Returns
-    -------
-    ndarray, shape (5, ...) [1]
-        Residuals of (4), (5), (6), (7), (8), in that order.
-    """
-    def relative(terms):
-        scale = np.max([np.abs(t) for t in terms], axis=0)
-        return np.abs(sum(terms)) / scale
-
-    return np.array([relative(terms) for terms in paper_terms(
-        params, pressure, length, force, fibre_tension, fibre_length, curvature_radius, phi)])

@@ -8,6 +8,7 @@ and whose ``status`` is an integer array of these codes.
 from __future__ import annotations
 
 import enum
+import math
 from typing import Any, NamedTuple
 
 
@@ -15,7 +16,8 @@ class Status(enum.IntEnum):
     """Outcome of a solve.
 
     ``OK`` and ``STRAIN_LIMIT`` carry a valid equilibrium in which the muscle pulls;
-    ``NO_PULL`` a valid equilibrium in which it does not. The others carry NaN values.
+    ``NO_PULL`` a valid equilibrium in which it does not; ``FIBRE_LIMIT`` one its
+    fibres would not survive (or NaN, see there). The others carry NaN values.
     """
 
     #: A valid equilibrium, taut fibres, F > 0, strain within ``max_strain``.
@@ -37,6 +39,10 @@ class Status(enum.IntEnum):
     NOT_CONVERGED = 6
     #: An input is not finite or out of its range (length <= 0, force < 0, ...).
     INVALID_INPUT = 7
+    #: The fibres would stretch beyond ``max_fibre_strain``: the values are the exact
+    #: equilibrium, or NaN where the length alone asks for more than the fibres give
+    #: (l > l0 (1 + max_fibre_strain)). A muscle there would break its fibres.
+    FIBRE_LIMIT = 8
 
     @property
     def label(self) -> str:
@@ -46,7 +52,7 @@ class Status(enum.IntEnum):
     @property
     def has_equilibrium(self) -> bool:
         """True where the record's values satisfy the paper's equations."""
-        return self in (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT)
+        return self in (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT, Status.FIBRE_LIMIT)
 
     @property
     def pulls(self) -> bool:
@@ -65,10 +71,11 @@ _MEANINGS = {
     Status.NO_PULL: 'fibres taut but the muscle cannot pull at this pressure and length',
     Status.STRAIN_LIMIT: 'valid equilibrium, but the rubber strain exceeds max_strain',
     Status.NO_EQUILIBRIUM: 'no equilibrium: the fibres cannot contain this pressure '
-                           'at this length',
+                           'at this length before the wall wraps past a half circle',
     Status.UNREACHABLE: 'target not reachable within the pressure bound',
     Status.NOT_CONVERGED: 'solver did not converge',
     Status.INVALID_INPUT: 'invalid input',
+    Status.FIBRE_LIMIT: 'the fibres would stretch beyond max_fibre_strain',
 }
 
 
@@ -97,6 +104,8 @@ class Equilibrium(NamedTuple):
         r0 + R (1 - cos phi), radius of the barrel's widest section.
     max_strain : numeric [1]
         Hoop strain there, (max_radius - ri) / ri.
+    fibre_strain : numeric [1]
+        Strain of the fibres, T / (Ef Af) = lf / l0 - 1 (eq. 6).
     status : Status or ndarray of int
         See :class:`Status`.
     """
@@ -111,6 +120,7 @@ class Equilibrium(NamedTuple):
     fibre_tension: Any
     max_radius: Any
     max_strain: Any
+    fibre_strain: Any
     status: Any
 
     def to_dict(self) -> dict[str, Any]:
@@ -134,3 +144,38 @@ class Stiffness(NamedTuple):
 
     force_per_length: Any
     force_per_pressure: Any
+
+
+#: What each input of a solve must be: (unit, rule in words, test).
+_INPUT_RULES = {
+    'pressure': ('Pa', 'must be finite', math.isfinite),
+    'length': ('m', 'must be finite and > 0 m', lambda v: math.isfinite(v) and v > 0.0),
+    'force': ('N', 'must be finite and >= 0 N (a muscle only pulls)',
+              lambda v: math.isfinite(v) and v >= 0.0),
+    'max_pressure': ('Pa', 'must be finite and > 0 Pa',
+                     lambda v: math.isfinite(v) and v > 0.0),
+}
+
+
+def input_error(name: str, value: float) -> str | None:
+    """Why ``value`` cannot be the solve input ``name``, or None if it can.
+
+    These are the rules by which the solves give INVALID_INPUT, in words, for the
+    faces that must say what is wrong: ``input_error('length', -1.0)`` is
+    ``'length = -1.0 m: must be finite and > 0 m'``.
+
+    Raises
+    ------
+    KeyError
+        For a name that is not one of pressure, length, force, max_pressure.
+    """
+    unit, rule, valid = _INPUT_RULES[name]
+    return None if valid(as_float(value)) else f'{name} = {value!r} {unit}: {rule}'
+
+
+def as_float(value) -> float:
+    """A scalar input as a float; an int too large for one becomes +-inf (invalid)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf

@@ -16,7 +16,7 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import FluidPressure
 
 from sfm_core import Equilibrium, Status
-from sfm_core.solve import input_error
+from sfm_core.results import input_error
 from sfm_muscle.msg import MuscleState
 
 #: The accepted values of the node's ``pressure_reference`` parameter.
@@ -72,7 +72,8 @@ def state_message(record: Equilibrium, stamp: Time, frame_id: str = '') -> Muscl
     message.header.stamp = stamp
     message.header.frame_id = frame_id
     for name in ('pressure', 'length', 'contraction', 'force', 'fibre_tension',
-                 'fibre_length', 'phi', 'curvature_radius', 'max_radius', 'max_strain'):
+                 'fibre_length', 'phi', 'curvature_radius', 'max_radius', 'max_strain',
+                 'fibre_strain'):
         setattr(message, name, float(getattr(record, name)))
     status = Status(int(record.status))
     message.status = int(status)
@@ -83,7 +84,7 @@ def state_message(record: Equilibrium, stamp: Time, frame_id: str = '') -> Muscl
 def invalid_record(pressure: float, length: float) -> Equilibrium:
     """The result record of inputs the model cannot use (status INVALID_INPUT)."""
     nan = math.nan
-    return Equilibrium(nan, pressure, length, nan, nan, nan, nan, nan, nan, nan,
+    return Equilibrium(nan, pressure, length, nan, nan, nan, nan, nan, nan, nan, nan,
                        Status.INVALID_INPUT)
 
 
@@ -91,7 +92,8 @@ def published_force(record: Equilibrium) -> float | None:
     """The value for the ``force`` topic: F where it pulls, 0 where it cannot, else None.
 
     SLACK and NO_PULL are valid inputs at which the muscle exerts no pull (0 N); no
-    value is published where no equilibrium exists or the input is invalid.
+    value is published where no equilibrium exists, the input is invalid or the fibres
+    would break (FIBRE_LIMIT).
     """
     status = Status(int(record.status))
     if status.pulls:

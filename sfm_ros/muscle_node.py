@@ -36,7 +36,7 @@ from std_msgs.msg import Float64
 from sfm_core import (DEFAULT_MAX_PRESSURE, PARAMETER_SPECS, MuscleParameters, Status,
                       load_parameters, solve_force, solve_pressure)
 from sfm_core.params import SPECS_BY_NAME, parse_value, read_parameter_section
-from sfm_core.solve import input_error
+from sfm_core.results import input_error
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
@@ -265,7 +265,7 @@ class MuscleNode(Node):
             return None, f'target {error}'
         record = solve_pressure(self._muscle, force, length.value,
                                 self._setting('max_pressure'))
-        if not record.status.has_equilibrium:
+        if not record.status.has_equilibrium or record.status is Status.FIBRE_LIMIT:
             return record, f'{record.status.label}: {record.status.meaning}'
         return record, None
 
@@ -321,7 +321,8 @@ class MuscleNode(Node):
             if (now - time).nanoseconds * 1e-9 > timeout:
                 return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
         status = Status(int(self._last[0].status))
-        if status in (Status.INVALID_INPUT, Status.NO_EQUILIBRIUM, Status.NOT_CONVERGED):
+        if status in (Status.INVALID_INPUT, Status.NO_EQUILIBRIUM, Status.NOT_CONVERGED,
+                      Status.FIBRE_LIMIT):
             return DiagnosticStatus.ERROR, f'{status.label}: {status.meaning}'
         if status is Status.STRAIN_LIMIT:
             return DiagnosticStatus.WARN, f'{status.label}: {status.meaning}'

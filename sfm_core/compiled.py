@@ -1,0 +1,63 @@
+"""The solver kernel compiled by numba, for array solves; imported only by them.
+
+numba resolves the functions a compiled function calls through that function's module
+globals, so the kernel modules (:mod:`sfm_core.equilibrium`, :mod:`sfm_core.solve`) are
+loaded a second time under private names and every function of theirs is replaced
+there by its compiled version: the same source, compiled as it is, while the modules
+that Python imports stay plain (the scalar path and the tests' interpreted runs use
+them). Compiled code is cached beside the sources (``njit(cache=True)``), so only the
+first array solve after an install pays for compilation.
+
+Where numba cannot be imported, :func:`kernel` returns the plain Python loops after one
+warning: the same answers, far slower.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+import inspect
+import logging
+import sys
+
+from . import equilibrium, solve
+
+logger = logging.getLogger(__name__)
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled_solve():
+    """The :mod:`solve` module loaded again with every function compiled, or None."""
+    try:
+        import numba
+    except ImportError as error:
+        logger.warning('numba is not available (%s): array solves run the kernel '
+                       'interpreted, about a hundred times slower', error)
+        return None
+    modules = {}
+    for source in (equilibrium, solve):
+        name = f'{__package__}._jit_{source.__name__.rsplit(".", 1)[-1]}'
+        spec = importlib.util.spec_from_file_location(name, source.__file__)
+        module = importlib.util.module_from_spec(spec)
+        module.__package__ = __package__
+        # registered: numba's cache finds a function's globals again by module name
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        modules[source] = module
+    jit_solve = modules[solve]
+    compiled = {}
+    for source, module in modules.items():
+        for name, value in list(vars(module).items()):
+            if inspect.isfunction(value) and value.__module__ == module.__name__:
+                compiled[name] = numba.njit(cache=True)(value)
+                setattr(module, name, compiled[name])
+    # solve's own copy of what it imported from equilibrium
+    for name in ('curve_point', 'force_sensitivities', 'state'):
+        setattr(jit_solve, name, compiled[name])
+    return jit_solve
+
+
+def kernel(name: str):
+    """The array loop ``name`` of :mod:`solve` (``'forward_loop'``, ...), compiled."""
+    module = _compiled_solve()
+    return getattr(module if module is not None else solve, name)
