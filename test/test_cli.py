@@ -10,7 +10,8 @@ from sfm_core import solve_force, solve_length, solve_pressure
 from sfm_core.cli import main
 
 FIELDS = ['force', 'pressure', 'length', 'contraction', 'phi', 'curvature_radius',
-          'fibre_length', 'fibre_tension', 'max_radius', 'max_strain', 'status']
+          'fibre_length', 'fibre_tension', 'max_radius', 'max_strain', 'fibre_strain',
+          'status']
 
 
 def run_json(capsys, *argv):

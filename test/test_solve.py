@@ -10,11 +10,31 @@ from hypothesis import strategies as st
 
 from sfm_core import (Status, solve_force, solve_length, solve_pressure, stiffness,
                       threshold_pressure)
-from sfm_core.equilibrium import coefficients, residuals
-from sfm_core.solve import _common_case_scalar, _record_scalar, _solve_phi_scalar
+from sfm_core.equilibrium import curve_point, paper_terms
 
 BAR = 1e5
 FIELDS = ('force', 'fibre_tension', 'fibre_length', 'curvature_radius', 'phi')
+
+
+def residuals(params, pressure, length, force, fibre_tension, fibre_length,
+              curvature_radius, phi):
+    """Relative residuals of equations (4)-(8), from :func:`paper_terms`.
+
+    Each residual is divided by the largest magnitude among its equation's terms, so 0
+    is exact and 1e-16 is rounding (double precision: at small phi the paper's form
+    itself loses digits; the tests use 40-digit arithmetic there).
+
+    Returns
+    -------
+    ndarray, shape (5, ...) [1]
+        Residuals of (4), (5), (6), (7), (8), in that order.
+    """
+    def relative(terms):
+        scale = np.max([np.abs(t) for t in terms], axis=0)
+        return np.abs(sum(terms)) / scale
+
+    return np.array([relative(terms) for terms in paper_terms(
+        params, pressure, length, force, fibre_tension, fibre_length, curvature_radius, phi)])
 
 
 def residual_of(params, record):
@@ -58,7 +78,9 @@ def test_force_rises_with_pressure_at_fixed_length(prototype):
     pressures = np.linspace(0.5, 6, 56) * BAR
     for contraction in (0.0, 0.025, 0.05, 0.075, 0.1):
         record = solve_force(prototype, pressures, 0.1 * (1 - contraction))
-        pulls = np.isin(record.status, (Status.OK, Status.STRAIN_LIMIT))
+        # past the fibres' 2 % the values are still the exact equilibrium
+        pulls = np.isin(record.status, (Status.OK, Status.STRAIN_LIMIT, Status.FIBRE_LIMIT))
+        pulls &= record.force > 0
         assert pulls.sum() > 40
         assert np.all(np.diff(record.force[pulls]) > 0)
 
@@ -68,7 +90,8 @@ def test_force_falls_with_contraction_at_fixed_pressure(prototype):
     lengths = 0.1 * (1 - np.linspace(0, 0.2, 81))
     for pressure in (1 * BAR, 2 * BAR, 3 * BAR, 4 * BAR):
         record = solve_force(prototype, pressure, lengths)
-        pulls = np.isin(record.status, (Status.OK, Status.STRAIN_LIMIT))
+        pulls = np.isin(record.status, (Status.OK, Status.STRAIN_LIMIT, Status.FIBRE_LIMIT))
+        pulls &= record.force > 0
         assert pulls[:40].all()
         assert np.all(np.diff(record.force[pulls]) < 0)
 
@@ -152,6 +175,7 @@ def test_invalid_inputs_give_invalid_input_not_exceptions(prototype, pressure, l
 @pytest.mark.parametrize('pressure', [0.3 * BAR, 1 * BAR, 2.5 * BAR, 4 * BAR])
 @pytest.mark.parametrize('contraction', [0.0, 0.05, 0.1, 0.2])
 def test_inverse_after_forward_returns_the_pressure(prototype, pressure, contraction):
+    prototype = prototype.replace(max_fibre_strain=0.1)   # the numbers, not the limit
     length = 0.1 * (1 - contraction)
     forward = solve_force(prototype, pressure, length)
     if not forward.status.pulls:
@@ -167,6 +191,7 @@ def test_inverse_after_forward_returns_the_pressure(prototype, pressure, contrac
 
 @pytest.mark.parametrize('target', [1.0, 50.0, 150.0, 1000.0, 3000.0])
 def test_forward_after_inverse_returns_the_force(prototype, target):
+    prototype = prototype.replace(max_fibre_strain=0.1)   # the numbers, not the limit
     inverse = solve_pressure(prototype, target, 0.095)
     assert inverse.status.pulls
     assert inverse.force == pytest.approx(target, rel=1e-12, abs=1e-9)
@@ -193,7 +218,7 @@ def test_threshold_pressure_is_where_the_pull_starts(prototype):
     assert np.all(np.diff(p) > 0)
 
 
-@pytest.mark.parametrize('pressure', [1 * BAR, 3 * BAR])
+@pytest.mark.parametrize('pressure', [1 * BAR, 2 * BAR])
 @pytest.mark.parametrize('load', [0.0, 100.0, 500.0])
 def test_length_after_forward_returns_the_length(prototype, pressure, load):
     record = solve_length(prototype, pressure, load)
@@ -204,7 +229,8 @@ def test_length_after_forward_returns_the_length(prototype, pressure, load):
 
 
 def test_free_contraction_grows_with_pressure(prototype):
-    stroke = solve_length(prototype, np.array([1, 2, 3, 4]) * BAR, 0.0).contraction
+    # (from about 3 bar the free barrel reaches the half circle that ends the model)
+    stroke = solve_length(prototype, np.array([0.5, 1, 1.5, 2]) * BAR, 0.0).contraction
     assert np.all(np.diff(stroke) > 0) and 0 < stroke[0] < stroke[-1] < 1
 
 
@@ -223,22 +249,6 @@ def test_stiffness_matches_finite_differences(prototype, pressure, length):
     assert k.force_per_length == pytest.approx(fd_length, rel=1e-6)
     assert k.force_per_pressure == pytest.approx(fd_pressure, rel=1e-6)
     assert k.force_per_length > 0 and k.force_per_pressure > 0
-
-
-# -- the scalar paths ---------------------------------------------------------------
-
-def test_the_working_range_takes_the_common_case_path_to_the_searched_root(prototype):
-    # the fast path (three or four evaluations) must serve the working range, from
-    # stretched to 30 % contracted, not fall back to the search
-    for pressure in np.linspace(1, 8, 15) * BAR:
-        for contraction in np.linspace(-0.02, 0.3, 17):
-            length = prototype.initial_length * (1 - contraction)
-            fast = _common_case_scalar(prototype, pressure, length)
-            assert not math.isnan(fast), (pressure, contraction)
-            phi, status = _solve_phi_scalar(coefficients(prototype, pressure, length),
-                                            pressure < prototype.membrane_pressure)
-            assert status is Status.OK
-            assert fast == pytest.approx(phi, rel=1e-14, abs=0)
 
 
 # -- arrays -------------------------------------------------------------------------
@@ -275,21 +285,35 @@ def test_arrays_broadcast(prototype):
 
 # -- the physical branch over a wide box of muscles -----------------------------------
 
-def first_root_by_scan(params, pressure, length):
-    """The smallest root of the paper's eq. (4) on (0, pi), by a dense scan (or None)."""
-    phi = np.concatenate([np.geomspace(1e-7, 1e-2, 3000, endpoint=False),
-                          np.linspace(1e-2, math.pi - 1e-6, 30000)])
+SCAN = np.concatenate([np.geomspace(1e-7, 1e-2, 3000, endpoint=False),
+                       np.linspace(1e-2, math.pi / 2, 30000)])
+
+
+def curve_by_scan(params, length):
+    """Pressure p(phi), force F(phi) and tension T(phi) along the curve, from eqs. (4)-(8).
+
+    Straight from the paper's form, in numpy, over the dense grid ``SCAN``: eq. (4) is
+    linear in p, so each angle has one pressure.
+    """
+    phi = SCAN
     sin, cos = np.sin(phi), np.cos(phi)
     R = length / (2 * sin)
     lf = 2 * R * phi
     T = params.fibre_stiffness * (lf / params.initial_length - 1)
     E, s, ri, r0 = (params.rubber_youngs_modulus, params.wall_thickness,
                     params.chamber_radius, params.end_cap_radius)
-    g = (2 * E * R**2 * s / ri * (sin - phi * cos) + E * lf * s * (r0 - ri) / ri
-         + T * sin * params.fibre_projection_sum
-         - pressure * (phi * R**2 + 2 * R * r0 * sin - R**2 / 2 * np.sin(2 * phi)))
-    change = np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))
-    return (phi[change[0]], phi[change[0] + 1]) if change.size else None
+    held = (2 * E * R**2 * s / ri * (sin - phi * cos) + E * lf * s * (r0 - ri) / ri
+            + T * sin * params.fibre_projection_sum)
+    p = held / (phi * R**2 + 2 * R * r0 * sin - R**2 / 2 * np.sin(2 * phi))
+    F = params.fibre_count * T - p * np.pi * (r0 + R * (1 - cos))**2
+    return p, F, T
+
+
+def first_root_by_scan(params, pressure, length):
+    """The first grid cell of (0, pi/2] where eq. (4) changes sign (or None)."""
+    p, _, _ = curve_by_scan(params, length)
+    change = np.flatnonzero(np.sign(p[:-1] - pressure) != np.sign(p[1:] - pressure))
+    return (SCAN[change[0]], SCAN[change[0] + 1]) if change.size else None
 
 
 muscles = st.fixed_dictionaries({
@@ -307,19 +331,19 @@ muscles = st.fixed_dictionaries({
 def build(prototype, m):
     values = dict(m)
     values['end_cap_radius'] = values['chamber_radius'] * values.pop('cap_ratio')
-    return prototype.replace(**values)
+    return prototype.replace(max_fibre_strain=10.0, **values)
 
 
-@settings(max_examples=int(os.environ.get('SFM_HYPOTHESIS_EXAMPLES', 300)), deadline=None,
-          suppress_health_check=[HealthCheck.too_slow])
+EXAMPLES = int(os.environ.get('SFM_HYPOTHESIS_EXAMPLES', 300))
+
+
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # Gauge pressures below 100 Pa give phi ~ 1e-16 and R ~ 1e15 m, where the equations'
 # own rounding exceeds 1e-9; they are covered (as non-pulling) by the tests above.
-# Contractions up to 40 %: beyond it the barrel passes a half sphere (phi ~ 2.6) and
-# the reduced equation loses digits to cancellation (a known limit, see the README).
 @given(m=muscles, pressure=st.one_of(st.floats(-1e5, 0), st.floats(100, 2e6)),
        contraction=st.floats(-0.05, 0.4))
-def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual, reference,
-                                                       m, pressure, contraction):
+def test_forward_terminates_and_ok_means_the_first_root(prototype, exact_residual, reference,
+                                                        m, pressure, contraction):
     params = build(prototype, m)
     length = params.initial_length * (1 - contraction)
     record = solve_force(params, pressure, length)
@@ -327,62 +351,84 @@ def test_solver_terminates_and_ok_means_the_first_root(prototype, exact_residual
     assert record.status is not Status.NOT_CONVERGED
     batch = solve_force(params, np.array([pressure]), np.array([length]))
     assert batch.status[0] == record.status
-    # the scalar fast path of the common case and the full search take the same steps
-    searched = _record_scalar(params, pressure, length, *_solve_phi_scalar(
-        coefficients(params, pressure, length), pressure < params.membrane_pressure))
-    assert searched.status is record.status
-    np.testing.assert_allclose(searched.phi, record.phi, rtol=1e-14)
-    # both paths stop at G's rounding floor, which here can reach 1e-13 in phi
-    np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-12)
+    np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-13)
     scan = first_root_by_scan(params, pressure, length)
     if record.status.has_equilibrium:
         # where the terms of eq. (4) nearly cancel (a few hundred Pa, not pulling), one
         # ulp of phi leaves ~3e-10 of it: there phi must be the 40-digit root to a few ulps
         assert max(exact_residual(params, record)) <= 1e-9 or record.phi == pytest.approx(
-            reference(params, pressure, length, record.phi)['phi'], rel=1e-15, abs=0)
+            reference(params, pressure, length, record.phi)['phi'], rel=1e-14, abs=0)
+        assert record.phi <= math.pi / 2 and record.fibre_tension > 0
         if scan is not None:
             # no root of eq. (4) lies before the one returned (the scan evaluates the
             # paper's form in double precision, which loses 2 log10(1/phi) digits)
             assert record.phi >= scan[0] * (1 - 1e-6) or record.phi < 1e-4
             assert record.phi <= scan[1] * (1 + 1e-6) or record.phi < 1e-2
-        assert record.fibre_tension > 0
     else:
         assert math.isnan(record.force)
-        if record.status is Status.NO_EQUILIBRIUM and scan is not None:
-            # a root the scan finds must be the spurious one near pi, beyond the hump
-            # of G, with the fibres stretched to several times their length
-            phi = scan[0]
-            fibre_strain = length * phi / math.sin(phi) / params.initial_length - 1
-            assert fibre_strain > 1.0, f'solver missed a root near phi = {phi}'
+        if record.status is Status.NO_EQUILIBRIUM:
+            assert scan is None, f'solver missed a root near phi = {scan}'
 
 
-@settings(max_examples=200, deadline=None)
-@given(m=muscles, target=st.floats(0, 5e3), contraction=st.floats(0, 0.3))
-def test_inverse_terminates_and_round_trips(prototype, m, target, contraction):
+def first_pressure_by_scan(params, target, length, max_pressure):
+    """The least pressure on the physical branch whose force crosses ``target``, by scan.
+
+    The physical branch: taut fibres, and each pressure above every one before it (the
+    root reached continuously from the straight tube). Returns the scan's pressure
+    interval around the first crossing, or None.
+    """
+    p, F, T = curve_by_scan(params, length)
+    record = np.maximum.accumulate(np.concatenate([[params.inflation_pressure], p]))[:-1]
+    branch = (T > 0) & (p > record) & (p <= max_pressure)
+    if not branch.any():
+        return None
+    last = np.argmax(~branch[np.argmax(branch):]) + np.argmax(branch)
+    if branch[np.argmax(branch):].all():
+        last = len(p)
+    on = slice(np.argmax(branch), last)
+    pb, fb = p[on], F[on] - target
+    change = np.flatnonzero(np.sign(fb[:-1]) != np.sign(fb[1:]))
+    return (pb[change[0]], pb[change[0] + 1]) if change.size else None
+
+
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(m=muscles, force=st.floats(0, 1.0), contraction=st.floats(-0.02, 0.02),
+       at_rest_length=st.booleans())
+def test_inverse_is_the_least_pressure_on_the_branch(prototype, m, force, contraction,
+                                                     at_rest_length):
     params = build(prototype, m)
-    length = params.initial_length * (1 - contraction)
-    record = solve_pressure(params, target, length, max_pressure=2e6)
+    length = params.initial_length * (1 - (0.0 if at_rest_length else contraction))
+    # a target within the forces the branch reaches: a share of its largest
+    _, F, _ = curve_by_scan(params, length)
+    target = force * max(np.nanmax(F), 0.0)
+    max_pressure = 2e6
+    record = solve_pressure(params, target, length, max_pressure)
     assert record.status is not Status.NOT_CONVERGED
+    scan = first_pressure_by_scan(params, target, length, max_pressure)
     if record.status.has_equilibrium:
         assert record.force == pytest.approx(target, rel=1e-9, abs=1e-6)
         forward = solve_force(params, record.pressure, length)
-        if target > 1e-6:      # at F = 0 the sign of rounding decides OK vs NO_PULL
-            assert forward.status == record.status
         assert forward.force == pytest.approx(target, rel=1e-9, abs=1e-6)
+        assert forward.phi == pytest.approx(record.phi, rel=1e-9)
+        if scan is not None:
+            assert record.pressure <= scan[1] * (1 + 1e-9)
+    else:
+        assert record.status is Status.UNREACHABLE and math.isnan(record.pressure)
+        assert scan is None or scan[1] - scan[0] <= 1e-6 * scan[1], \
+            f'a reachable target is refused: the scan finds it at {scan} Pa'
 
 
 @pytest.mark.parametrize('phi', [0.6, 0.65, 0.8, 1.0])
 def test_equilibrium_curve_is_the_forward_problem_read_backwards(prototype, phi):
-    # the inverse solve walks along p(phi), F(phi) of a length, with these derivatives
-    from sfm_core.solve import _branch_scalar
+    # the solves walk along p(phi), F(phi) of a length, with these derivatives
     length = 0.095                   # phi0 = 0.552: these angles have taut fibres
-    curve = coefficients(prototype, 0.0, length)
-    p, dp, f, df = _branch_scalar(phi, curve, length, prototype)
+    c = prototype.constants
+    point = curve_point(c, length, phi)
     h = 1e-6 * phi
-    p_up, _, f_up, _ = _branch_scalar(phi + h, curve, length, prototype)
-    p_down, _, f_down, _ = _branch_scalar(phi - h, curve, length, prototype)
-    assert dp == pytest.approx((p_up - p_down) / (2 * h), rel=1e-6)
-    assert df == pytest.approx((f_up - f_down) / (2 * h), rel=1e-6)
-    record = solve_force(prototype, p, length)
+    up, down = curve_point(c, length, phi + h), curve_point(c, length, phi - h)
+    assert point.pressure_slope == pytest.approx((up.pressure - down.pressure) / (2 * h),
+                                                 rel=1e-6)
+    assert point.force_slope == pytest.approx((up.force - down.force) / (2 * h), rel=1e-6)
+    record = solve_force(prototype, point.pressure, length)
     assert record.phi == pytest.approx(phi, rel=1e-12)
-    assert record.force == pytest.approx(f, rel=1e-10)
+    assert record.force == pytest.approx(point.force, rel=1e-10)

@@ -1,0 +1,125 @@
+"""A seeded fuzz of every solve over the declared parameter ranges and hostile inputs.
+
+Muscles are drawn log-uniformly across each parameter's declared range, its ends
+included; inputs mix ordinary values with NaN, +-inf, 0, subnormals, 1e30, 1e300 and
+huge integers. Nothing may raise but a TypeError/ValueError for a wrong type, nothing
+may end NOT_CONVERGED, no pulling status may carry a non-finite force, and the
+interpreted and the compiled kernel must give the same answers.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, solve_force, solve_length,
+                      solve_pressure, stiffness, threshold_pressure)
+from sfm_core import compiled, solve
+
+HOSTILE = [math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, 2.2e-308, 1e-300, 1e30, 1e300,
+           -1e30, 10 ** 400, -10 ** 400, 10 ** 30]
+
+
+def draw_muscle(rng):
+    """A valid muscle with every parameter log-uniform in its declared range."""
+    while True:
+        values = {}
+        for spec in PARAMETER_SPECS:
+            end = rng.random()
+            if end < 0.1:
+                value = spec.minimum
+            elif end < 0.2:
+                value = spec.maximum
+            else:
+                value = math.exp(rng.uniform(math.log(spec.minimum), math.log(spec.maximum)))
+            values[spec.name] = round(value) if spec.integer else value
+        if rng.random() < 0.3:
+            values['end_cap_radius'] = values['chamber_radius']
+        try:
+            return MuscleParameters(**values)
+        except ValueError:
+            continue                  # end_cap_radius < chamber_radius: draw again
+
+
+def ordinary(rng, muscle):
+    pressure = float(np.exp(rng.uniform(math.log(1.0), math.log(1e9))))
+    length = muscle.initial_length * float(rng.uniform(0.5, 1.1))
+    return pressure, length
+
+
+def check(record):
+    assert isinstance(record.status, Status)
+    assert record.status is not Status.NOT_CONVERGED, record
+    if record.status.pulls:
+        assert math.isfinite(record.force) and record.force > 0, record
+    if not record.status.has_equilibrium:
+        assert math.isnan(record.force), record
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_scalar_solves_never_raise_nor_stall(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(400):
+        muscle = draw_muscle(rng)
+        pressure, length = ordinary(rng, muscle)
+        for p, length_, force in ((pressure, length, pressure * 1e-4),
+                                  (rng.choice(HOSTILE), length, rng.choice(HOSTILE)),
+                                  (pressure, rng.choice(HOSTILE), 1.0)):
+            forward = solve_force(muscle, p, length_)
+            check(forward)
+            check(solve_pressure(muscle, force, length_))
+            check(solve_pressure(muscle, force, length_, rng.choice(HOSTILE)))
+            stiffness(muscle, forward)
+        threshold_pressure(muscle, length)
+
+
+def test_length_solve_never_raises_nor_stalls():
+    rng = np.random.default_rng(11)
+    for _ in range(150):
+        muscle = draw_muscle(rng)
+        pressure, _ = ordinary(rng, muscle)
+        for p, force in ((pressure, 0.0), (pressure, pressure * 1e-5),
+                         (rng.choice(HOSTILE), rng.choice(HOSTILE))):
+            record = solve_length(muscle, p, force)
+            check(record)
+
+
+def test_a_wrong_type_is_a_type_or_value_error(prototype):
+    for bad in ('3e5', None, [1.0, 'x'], {'p': 1}):
+        with pytest.raises((TypeError, ValueError)):
+            solve_force(prototype, bad, 0.095)
+        with pytest.raises((TypeError, ValueError)):
+            solve_pressure(prototype, bad, 0.095)
+
+
+def test_the_compiled_and_the_interpreted_kernel_agree():
+    rng = np.random.default_rng(5)
+    pressures, lengths, forces, bounds, muscles = [], [], [], [], []
+    for _ in range(60):
+        muscle = draw_muscle(rng)
+        for _ in range(20):
+            pressure, length = ordinary(rng, muscle)
+            hostile = rng.random() < 0.1
+            pressures.append(rng.choice(HOSTILE) if hostile else pressure)
+            lengths.append(length)
+            forces.append(float(rng.uniform(0, 1)) * pressure * muscle.initial_length ** 2)
+            bounds.append(1e6 if rng.random() < 0.5 else 1e9)
+        muscles.append(muscle)
+    for i, muscle in enumerate(muscles):
+        chunk = slice(20 * i, 20 * (i + 1))
+        p = np.array([float(v) if abs(v) < 1e308 else (math.inf if v > 0 else -math.inf)
+                      for v in pressures[chunk]])
+        length, force, bound = (np.array(v[chunk]) for v in (lengths, forces, bounds))
+        for name, inputs in (('forward_loop', (p, length)),
+                             ('inverse_loop', (force, length, bound))):
+            outputs = []
+            for loop in (getattr(solve, name), compiled.kernel(name)):
+                out, status = np.empty((11, p.size)), np.empty(p.size, dtype=np.int8)
+                loop(muscle.constants, *inputs, out, status)
+                outputs.append((out, status))
+            (plain, plain_status), (jit, jit_status) = outputs
+            np.testing.assert_array_equal(plain_status, jit_status)
+            assert not np.any(plain_status == Status.NOT_CONVERGED)
+            np.testing.assert_allclose(jit[4], plain[4], rtol=1e-13, atol=0)   # phi
+            np.testing.assert_allclose(jit[0], plain[0], rtol=1e-9, atol=1e-9 * np.nanmax(
+                np.abs(plain[7]), initial=1.0) * muscle.fibre_count)           # force
