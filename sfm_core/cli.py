@@ -28,12 +28,11 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from . import design
 from .mckibben import mckibben_force
 from .params import (PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_parameters,
                      load_parameters)
-from .results import Equilibrium, Status
-from .solve import (DEFAULT_MAX_PRESSURE, input_error, solve_force, solve_length,
+from .results import Equilibrium, Status, input_error
+from .solve import (DEFAULT_MAX_PRESSURE, solve_force, solve_length,
                     solve_pressure)
 
 logger = logging.getLogger('sfm')
@@ -42,7 +41,7 @@ logger = logging.getLogger('sfm')
 FIELD_UNITS = {
     'force': 'N', 'pressure': 'Pa', 'length': 'm', 'contraction': '1', 'phi': 'rad',
     'curvature_radius': 'm', 'fibre_length': 'm', 'fibre_tension': 'N',
-    'max_radius': 'm', 'max_strain': '1', 'status': '',
+    'max_radius': 'm', 'max_strain': '1', 'fibre_strain': '1', 'status': '',
 }
 
 
@@ -228,6 +227,7 @@ def _progress(done: int, total: int) -> None:
 
 
 def _characteristic(params, args) -> Table:
+    from . import design    # scipy: loaded only by the commands that use it
     result = design.characteristic(params, args.pressures, args.contractions)
     if args.plot:
         from . import plot
@@ -247,6 +247,7 @@ def _characteristic(params, args) -> Table:
 
 
 def _sweep(params, args) -> Table:
+    from . import design    # scipy: loaded only by the commands that use it
     parameter = 'initial_length' if args.parameter == 'length' else 'radius'
     result = design.sweep(params, parameter, args.values, args.pressures, args.contractions,
                           progress=_progress)
@@ -272,6 +273,7 @@ def _sweep(params, args) -> Table:
 
 
 def _optimise(params, args) -> Table:
+    from . import design    # scipy: loaded only by the commands that use it
     result = design.optimise(params, args.force, args.contraction, args.pressure,
                              tuple(args.length_bounds), tuple(args.radius_bounds),
                              progress=_progress)
@@ -287,6 +289,7 @@ def _optimise(params, args) -> Table:
 
 
 def _fit(params, args) -> Table:
+    from . import design    # scipy: loaded only by the commands that use it
     data = design.read_measurements(args.data, params.initial_length)
     result = design.calibrate(params, data)
     if args.out:
@@ -305,6 +308,7 @@ def _fit(params, args) -> Table:
 
 
 def _mckibben(params, args) -> Table:
+    from . import design    # scipy: loaded only by the commands that use it
     angle = math.radians(args.braid_angle)
     result = design.characteristic(params, args.pressures, args.contractions)
     if args.plot:
