@@ -432,3 +432,46 @@ def test_equilibrium_curve_is_the_forward_problem_read_backwards(prototype, phi)
     record = solve_force(prototype, point.pressure, length)
     assert record.phi == pytest.approx(phi, rel=1e-12)
     assert record.force == pytest.approx(point.force, rel=1e-10)
+
+
+def test_stored_cases_of_the_inverse_that_the_first_search_refused(prototype):
+    # a short, wide muscle at its rest length: 1.5 bar pulls 2274 N, and 2000 N needs less
+    wide = prototype.replace(initial_length=0.06, chamber_radius=0.02, end_cap_radius=0.0235,
+                             wall_thickness=0.0018, rubber_youngs_modulus=7e5, fibre_count=15,
+                             fibre_youngs_modulus=80e9, fibre_area=0.2e-6)
+    forward = solve_force(wide, 1.5 * BAR, 0.06)
+    assert forward.status is Status.OK
+    assert solve_pressure(wide, forward.force, 0.06).pressure == pytest.approx(1.5 * BAR,
+                                                                               rel=1e-9)
+    lower = solve_pressure(wide, 2000.0, 0.06)
+    assert lower.status is Status.OK and lower.pressure < 1.5 * BAR
+    # stretched 3 %: the force first falls as the barrel opens, and the least pressure
+    # that pulls 5037.3 N lies before that dip's bottom, below the 0.25 bar that also does
+    stretched = prototype.replace(max_fibre_strain=0.1)
+    target = solve_force(stretched, 25000.0, 0.103).force
+    record = solve_pressure(stretched, target, 0.103)
+    assert record.status is Status.OK and record.pressure < 25000.0
+    assert solve_force(stretched, record.pressure, 0.103).force == pytest.approx(target,
+                                                                                 rel=1e-12)
+
+
+def test_lengths_the_fibres_cannot_reach_are_fibre_limit(prototype):
+    for length in (0.2, 10.0, 1e300):
+        record = solve_force(prototype, 3 * BAR, length)
+        assert record.status is Status.FIBRE_LIMIT and math.isnan(record.force)
+        assert solve_pressure(prototype, 100.0, length).status is Status.FIBRE_LIMIT
+    # an exact equilibrium past 2 % of fibre strain is computed, and flagged
+    record = solve_force(prototype, 6 * BAR, 0.095)
+    assert record.status is Status.FIBRE_LIMIT and record.fibre_strain > 0.02
+    assert record.fibre_tension == pytest.approx(
+        prototype.fibre_stiffness * record.fibre_strain, rel=1e-12)
+    assert residual_of(prototype, record).max() < 1e-12
+
+
+def test_past_a_half_circle_there_is_no_equilibrium(prototype):
+    # 36 % contraction at 6 bar: the barrel would need phi > pi / 2
+    loose = prototype.replace(max_fibre_strain=1.0)
+    record = solve_force(loose, 6 * BAR, 0.064)
+    assert record.status is Status.NO_EQUILIBRIUM and math.isnan(record.phi)
+    inside = solve_force(loose, 2 * BAR, 0.07)
+    assert inside.status.has_equilibrium and inside.phi <= math.pi / 2
