@@ -91,23 +91,25 @@ def curve_point(c: ModelConstants, length: float, phi: float) -> CurvePoint:
     there (eq. 5), and their derivatives along the curve.
     """
     a, d, b_minus_1, a_slope, d_slope, sin_phi, cos_phi = shape_functions(phi)
+    # the record unpacked once: a field lookup costs as much as a multiplication here
+    quarter_k, cap_stretch, r0, _, l0, ef_af, fibre_sum, count, _, _, _ = c
     quarter_length = 0.25 * length
-    strain = fibre_strain(c, length, b_minus_1)
-    resisting = (length * c.quarter_membrane * a + c.cap_stretch * (1.0 + b_minus_1)
-                 + c.fibre_sum * strain * sin_phi / length)                      # M
-    resisting_slope = (length * c.quarter_membrane * a_slope + c.cap_stretch * a
-                       + c.fibre_sum * (1.0 / c.initial_length - cos_phi / length))  # M'
-    pushed = quarter_length * d + c.end_cap_radius                               # P
+    strain = (length - l0) / l0 * (1.0 + b_minus_1) + b_minus_1    # fibre_strain
+    resisting = (length * quarter_k * a + cap_stretch * (1.0 + b_minus_1)
+                 + fibre_sum * strain * sin_phi / length)                        # M
+    resisting_slope = (length * quarter_k * a_slope + cap_stretch * a
+                       + fibre_sum * (1.0 / l0 - cos_phi / length))              # M'
+    pushed = quarter_length * d + r0                                             # P
     pressure = resisting / pushed
     pressure_slope = (resisting_slope - pressure * quarter_length * d_slope) / pushed
     tan_half = sin_phi / (1.0 + cos_phi)
-    max_radius = c.end_cap_radius + 0.5 * length * tan_half
+    max_radius = r0 + 0.5 * length * tan_half
     area = math.pi * max_radius * max_radius
-    force = c.fibre_count * c.fibre_stiffness * strain - pressure * area
+    force = count * ef_af * strain - pressure * area
     # dT/dphi = Ef Af (l / l0) a; d r_max / dphi = (l / 4) (1 + tan^2(phi / 2))
-    force_slope = (c.fibre_count * c.fibre_stiffness * length / c.initial_length * a
-                   - pressure_slope * area - 2.0 * math.pi * pressure * max_radius
-                   * quarter_length * (1.0 + tan_half * tan_half))
+    force_slope = (count * ef_af * length / l0 * a - pressure_slope * area
+                   - 2.0 * math.pi * pressure * max_radius * quarter_length
+                   * (1.0 + tan_half * tan_half))
     return CurvePoint(pressure, pressure_slope, force, force_slope)
 
 
