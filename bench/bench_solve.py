@@ -84,6 +84,16 @@ def numpy_bisection(params, pressure, length, halvings=60):
     return 0.5 * (lo + hi)
 
 
+def per_point(call, points, runs=3):
+    """The median time per point of ``runs`` calls over ``points`` points [s], and a result."""
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        result = call()
+        times.append((time.perf_counter() - start) / points)
+    return statistics.median(times), result
+
+
 FIRST_ARRAY_SOLVE = (
     'import time; start = time.perf_counter(); import numpy as np; '
     'from sfm_core import load_parameters, solve_force; '
@@ -118,18 +128,9 @@ def main():
     pressures = rng.uniform(1e5, 4e5, n)
     lengths = params.initial_length * (1 - rng.uniform(0.0, 0.1, n))
     solve_force(params, pressures[:1000], lengths[:1000])      # warm-up
-    times = []
-    for _ in range(3):
-        start = time.perf_counter()
-        batch = solve_force(params, pressures, lengths)
-        times.append((time.perf_counter() - start) / n)
-    batch_time = statistics.median(times)
-    bisection_times = []
-    for _ in range(3):
-        start = time.perf_counter()
-        bisected = numpy_bisection(params, pressures, lengths)
-        bisection_times.append((time.perf_counter() - start) / n)
-    bisection_time = statistics.median(bisection_times)
+    batch_time, batch = per_point(lambda: solve_force(params, pressures, lengths), n)
+    bisection_time, bisected = per_point(lambda: numpy_bisection(params, pressures, lengths),
+                                         n)
     with tempfile.TemporaryDirectory() as cache:
         compile_time, cached_time = first_array_solve(cache), first_array_solve(cache)
 
