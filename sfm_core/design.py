@@ -15,7 +15,7 @@ import numpy as np
 from scipy import optimize
 
 from .params import PARAMETER_SPECS, MuscleParameters
-from .results import Equilibrium, Status
+from .results import EQUILIBRIUM_STATUSES, Equilibrium, Status
 from .solve import solve_force, threshold_pressure
 
 Progress = Callable[[int, int], None]
@@ -27,9 +27,7 @@ def _pulling_force(record: Equilibrium) -> np.ndarray:
     Past the fibres' strain limit the values are still the exact equilibrium: they are
     drawn, as those past the rubber's are.
     """
-    valid = np.isin(record.status, (Status.OK, Status.NO_PULL, Status.STRAIN_LIMIT,
-                                    Status.FIBRE_LIMIT))
-    return np.where(valid, record.force, np.nan)
+    return np.where(np.isin(record.status, EQUILIBRIUM_STATUSES), record.force, np.nan)
 
 
 # -- characteristics (paper Figs. 4 and 7) ---------------------------------------------
@@ -195,8 +193,7 @@ def _working_strain(muscle: MuscleParameters, pressure: float, contraction: floa
     pressures = np.linspace(0.25, 1.0, 4) * pressure
     lengths = muscle.initial_length * (1.0 - np.linspace(0.0, contraction, 5))
     record = solve_force(muscle, pressures[:, None], lengths[None, :])
-    strain = np.where(np.isin(record.status, (Status.OK, Status.NO_PULL,
-                                              Status.STRAIN_LIMIT)), record.max_strain, 0.0)
+    strain = np.where(np.isin(record.status, EQUILIBRIUM_STATUSES), record.max_strain, 0.0)
     if np.any(record.status == Status.NO_EQUILIBRIUM):
         return math.inf
     return float(np.max(strain))

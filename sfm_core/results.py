@@ -79,6 +79,10 @@ _MEANINGS = {
 }
 
 
+#: The statuses whose records hold an equilibrium's values (for masks over arrays).
+EQUILIBRIUM_STATUSES = tuple(s for s in Status if s.has_equilibrium)
+
+
 class Equilibrium(NamedTuple):
     """One equilibrium of equations (4)-(8), or arrays of them; SI units.
 
