@@ -51,9 +51,10 @@ def _compiled_solve():
             if inspect.isfunction(value) and value.__module__ == module.__name__:
                 compiled[name] = numba.njit(cache=True)(value)
                 setattr(module, name, compiled[name])
-    # solve's own copy of what it imported from equilibrium
-    for name in ('curve_point', 'force_sensitivities', 'state'):
-        setattr(jit_solve, name, compiled[name])
+    # solve's own references to what it imported from equilibrium
+    for name, value in list(vars(jit_solve).items()):
+        if inspect.isfunction(value) and value.__module__ == equilibrium.__name__:
+            setattr(jit_solve, name, compiled[name])
     return jit_solve
 
 

@@ -94,7 +94,7 @@ def curve_point(c: ModelConstants, length: float, phi: float) -> CurvePoint:
     # the record unpacked once: a field lookup costs as much as a multiplication here
     quarter_k, cap_stretch, r0, _, l0, ef_af, fibre_sum, count, _, _, _ = c
     quarter_length = 0.25 * length
-    strain = (length - l0) / l0 * (1.0 + b_minus_1) + b_minus_1    # fibre_strain
+    strain = fibre_strain(c, length, b_minus_1)
     resisting = (length * quarter_k * a + cap_stretch * (1.0 + b_minus_1)
                  + fibre_sum * strain * sin_phi / length)                        # M
     resisting_slope = (length * quarter_k * a_slope + cap_stretch * a
