@@ -114,9 +114,8 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
                 new = hi if not hi_known else 0.5 * (lo + hi)
         elif dipping:
             # g falls from lo: probe further and further right for where it rises
-            new = min(start + max(4.0 * (x - start), _DIP_PROBE * (end - start)), hi)
-            if hi_known:
-                new = 0.5 * (lo + hi)
+            new = 0.5 * (lo + hi) if hi_known else min(
+                start + max(4.0 * (x - start), _DIP_PROBE * (end - start)), hi)
         else:
             new = hi                   # the far side: only the end can bracket a root
         point = curve_point(c, length, new)
@@ -417,8 +416,7 @@ def threshold_pressure(params: MuscleParameters, length, max_pressure=DEFAULT_MA
     -------
     numeric [Pa]
     """
-    force = 0.0 if np.ndim(length) == 0 else np.zeros(np.shape(length))
-    return solve_pressure(params, force, length, max_pressure).pressure
+    return solve_pressure(params, 0.0, length, max_pressure).pressure
 
 
 def stiffness(params: MuscleParameters, equilibrium: Equilibrium) -> Stiffness:
@@ -468,7 +466,8 @@ def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
         return _length_scalar(params.constants, as_float(pressure), as_float(force))
     p, f = np.broadcast_arrays(np.asarray(pressure, dtype=float), np.asarray(force, float))
     records = [_length_scalar(params.constants, a, b) for a, b in zip(p.flat, f.flat)]
-    return Equilibrium(*(np.reshape(v, p.shape) for v in zip(*records)))
+    *values, status = (np.reshape(v, p.shape) for v in zip(*records))
+    return Equilibrium(*values, status.astype(np.int8))
 
 
 def _length_scalar(c, pressure, target) -> Equilibrium:
@@ -484,6 +483,8 @@ def _length_scalar(c, pressure, target) -> Equilibrium:
                 c, pressure, length, record.phi)[0]
             if record.force >= target:
                 hi, status = length, _OK
+            elif length == hi:
+                break                  # F rises with l: the reach itself falls short
             else:
                 lo = length
         else:
