@@ -48,6 +48,8 @@ class CurvePoint(NamedTuple):
 
     pressure: float           # p = M / P                               [Pa]
     pressure_slope: float     # dp / dphi                               [Pa/rad]
+    lever: float              # P = (l / 4) d + r0, what p multiplies   [m]
+    lever_slope: float        # dP / dphi                               [m/rad]
     force: float              # F = N T - p pi r_max^2, eq. (5)         [N]
     force_slope: float        # dF / dphi                               [N/rad]
 
@@ -84,11 +86,13 @@ def fibre_strain(c: ModelConstants, length: float, b_minus_1: float) -> float:
     return (length - c.initial_length) / c.initial_length * (1.0 + b_minus_1) + b_minus_1
 
 
-def curve_point(c: ModelConstants, length: float, phi: float) -> CurvePoint:
+def curve_point(c: ModelConstants, length: float, phi: float,
+                with_force: bool = True) -> CurvePoint:
     """The equilibrium curve of ``length`` [m] at the angle ``phi`` [rad], 0 <= phi <= pi/2.
 
     The pressure p at which phi is an equilibrium (eq. 4 solved for p), the force F
-    there (eq. 5), and their derivatives along the curve.
+    there (eq. 5), and their derivatives along the curve; the force NaN unless
+    ``with_force`` (a search by pressure needs none).
     """
     a, d, b_minus_1, a_slope, d_slope, sin_phi, cos_phi = shape_functions(phi)
     # the record unpacked once: a field lookup costs as much as a multiplication here
@@ -99,9 +103,11 @@ def curve_point(c: ModelConstants, length: float, phi: float) -> CurvePoint:
                  + fibre_sum * strain * sin_phi / length)                        # M
     resisting_slope = (length * quarter_k * a_slope + cap_stretch * a
                        + fibre_sum * (1.0 / l0 - cos_phi / length))              # M'
-    pushed = quarter_length * d + r0                                             # P
+    pushed, pushed_slope = quarter_length * d + r0, quarter_length * d_slope      # P, P'
     pressure = resisting / pushed
-    pressure_slope = (resisting_slope - pressure * quarter_length * d_slope) / pushed
+    pressure_slope = (resisting_slope - pressure * pushed_slope) / pushed
+    if not with_force:
+        return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, math.nan, math.nan)
     tan_half = sin_phi / (1.0 + cos_phi)
     max_radius = r0 + 0.5 * length * tan_half
     area = math.pi * max_radius * max_radius
@@ -110,7 +116,7 @@ def curve_point(c: ModelConstants, length: float, phi: float) -> CurvePoint:
     force_slope = (count * ef_af * length / l0 * a - pressure_slope * area
                    - 2.0 * math.pi * pressure * max_radius * quarter_length
                    * (1.0 + tan_half * tan_half))
-    return CurvePoint(pressure, pressure_slope, force, force_slope)
+    return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, force, force_slope)
 
 
 class State(NamedTuple):

@@ -40,6 +40,8 @@ MAX_ITERATIONS = 200
 DEFAULT_MAX_PRESSURE = 1.0e6
 
 _TOLERANCE = 4.0 * sys.float_info.epsilon
+#: ... and in absolute terms [rad]: a relative tolerance of a subnormal angle is 0.
+_ANGLE_FLOOR = 1e-300
 #: Steps below this (relative) are local enough for the curvature-based stop.
 _LOCAL_STEP = 1e-6
 #: A search bounded by the peak stops, root-less, once the peak is pinned this close.
@@ -75,8 +77,40 @@ def _converged(step, x, curvature):
     the estimate is trusted for steps already below 1e-6 x, where it is local.
     """
     size = abs(step)
-    return size <= _TOLERANCE * x or (size <= _LOCAL_STEP * x
-                                      and curvature * size * size <= 2.0 * _TOLERANCE * x)
+    return size <= _TOLERANCE * x + _ANGLE_FLOOR or (
+        size <= _LOCAL_STEP * x and curvature * size * size <= 2.0 * _TOLERANCE * x)
+
+
+def _model_step(x, g, slope, fibre, sin_x, cos_x):
+    """The first step of a search by pressure: to the root of a model of G at x.
+
+    The fibres' term of G (eq. 4 / l), (S Ef Af / l) (l phi / l0 - sin phi), is most of
+    its curvature, and known: ``fibre`` = S Ef Af / l. The model keeps it exact to
+    third order and the rest linear, m(x + d) = g + g' d + c2 d^2 + c3 d^3 with
+    c2 = fibre sin(x) / 2, c3 = fibre cos(x) / 6 and g = G(x) < 0. Newton on m from the
+    quadratic's root, which the positive cubic term puts right of the cubic's (at x = 0,
+    c2 = 0, from a bound of the cubic alone): m is convex there, so the iterates fall to
+    the root. It lands within ~1e-4 of the root where the fibres hold the barrel.
+    """
+    c2 = 0.5 * fibre * sin_x
+    c3 = fibre * cos_x / 6.0
+    if c2 > 0.0:
+        # the quadratic's positive root, in the form without cancellation (g < 0 < c2)
+        root = math.sqrt(slope * slope - 4.0 * g * c2)
+        d = (root - slope) / (2.0 * c2) if slope < 0.0 else -2.0 * g / (slope + root)
+    elif c3 > 0.0:
+        d = (-g / c3) ** (1.0 / 3.0) + math.sqrt(max(-slope, 0.0) / c3)
+    else:
+        return _NAN
+    for _ in range(8):
+        cubic_slope = slope + d * (2.0 * c2 + 3.0 * d * c3)
+        if not cubic_slope > 0.0:      # only where the model overflows
+            return _NAN
+        step = (g + d * (slope + d * (c2 + d * c3))) / cubic_slope
+        d -= step
+        if abs(step) <= 1e-6 * d:      # far below the model's own error
+            break
+    return x + d
 
 
 def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
@@ -92,6 +126,8 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
     start, end = lo, hi
     if g == 0.0:
         return _FOUND, lo, point.pressure
+    if hi - lo <= _TOLERANCE * hi + _ANGLE_FLOOR:
+        return _NONE, lo, point.pressure         # an empty interval
     # g = sign * (value - level) is < 0 at lo: the search wants its first rise through 0
     sign = 1.0 if g < 0.0 else -1.0
     g, slope = sign * g, sign * slope
@@ -101,6 +137,8 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
     dipping = slope <= 0.0             # g falls from lo: before a dip, or past the peak
     far_side = False                   # past g's peak: only a root beyond its dip is left
     curvature, bend = math.inf, 0.0
+    # a search by pressure from below starts with the fibre model's step
+    model_first = not by_force and sign > 0.0
     for _ in range(MAX_ITERATIONS):
         step = g / slope if slope > 0.0 else _NAN
         if bracketed or not (dipping or far_side):
@@ -118,7 +156,15 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
                 start + max(4.0 * (x - start), _DIP_PROBE * (end - start)), hi)
         else:
             new = hi                   # the far side: only the end can bracket a root
-        point = curve_point(c, length, new)
+        if model_first:
+            # the model is of G = P (p(phi) - level), eq. (4) / l, whose fibre term is
+            # S Ef Af (phi / l0 - sin phi / l) exactly
+            model_first = False
+            model = _model_step(x, point.lever * g, point.lever * slope + point.lever_slope * g,
+                                c.fibre_sum / length, math.sin(x), math.cos(x))
+            if lo < model < hi:
+                new = model
+        point = curve_point(c, length, new, by_force)
         if by_force:
             g_new, slope_new = sign * (point.force - level), sign * point.force_slope
         else:
@@ -153,10 +199,10 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
         else:
             hi, hi_known = x, True               # past the peak, still below
         if bracketed:
-            if hi - lo <= _TOLERANCE * x:
+            if hi - lo <= _TOLERANCE * x + _ANGLE_FLOOR:
                 return _FOUND, x, x_pressure
         elif hi_known and hi - lo <= (
-                _TOLERANCE if exact_peak or dipping else _PEAK_WIDTH) * hi:
+                _TOLERANCE if exact_peak or dipping else _PEAK_WIDTH) * hi + _ANGLE_FLOOR:
             if sign > 0.0 or not by_force:
                 return _NONE, lo, x_pressure
             # the force's curve above the target with its lowest point above it: a
@@ -166,7 +212,7 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
     return _FAILED, x, _NAN
 
 
-def _slack_end(c, length):
+def _slack_end(c, length, with_force):
     """``(phi, curve point)`` where the search starts.
 
     That is the straight tube, or for l < l0 an angle at or below phi0, where the fibres
@@ -176,10 +222,10 @@ def _slack_end(c, length):
     T < 0, and a root after it with T <= 0 is reported slack by the record.
     """
     if length >= c.initial_length:
-        return 0.0, curve_point(c, length, 0.0)
+        return 0.0, curve_point(c, length, 0.0, with_force)
     contraction = (c.initial_length - length) / c.initial_length
     phi = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
-    return phi, curve_point(c, length, phi)
+    return phi, curve_point(c, length, phi, with_force)
 
 
 def _record(c, pressure, length, phi, status):
@@ -223,7 +269,7 @@ def forward_kernel(c: ModelConstants, pressure: float, length: float):
         status = _INVALID_INPUT
     if status != _OK:
         return _record(c, pressure, length, _NAN, status)
-    start, point = _slack_end(c, length)
+    start, point = _slack_end(c, length, False)
     if pressure <= max(point.pressure, c.inflation_pressure):
         return _record(c, pressure, length, _NAN, _SLACK)
     if start >= _HALF_PI:
@@ -242,7 +288,7 @@ def inverse_kernel(c: ModelConstants, force: float, length: float, max_pressure:
         status = _INVALID_INPUT
     if status != _OK:
         return _record(c, _NAN, length, _NAN, status)
-    start, point = _slack_end(c, length)
+    start, point = _slack_end(c, length, True)
     # the physical branch starts above this pressure (as the forward solve's test)
     slack_pressure = max(point.pressure, c.inflation_pressure)
     if start >= _HALF_PI or max_pressure <= slack_pressure:
@@ -252,8 +298,6 @@ def inverse_kernel(c: ModelConstants, force: float, length: float, max_pressure:
     code, end, _ = _first_root(c, length, False, max_pressure, start, point, _HALF_PI, True)
     if code == _FAILED:
         return _record(c, _NAN, length, _NAN, _NOT_CONVERGED)
-    if end <= start:
-        return _record(c, _NAN, length, _NAN, _UNREACHABLE)
     code, phi, pressure = _first_root(c, length, True, force, start, point, end, False)
     if code == _FAILED:
         return _record(c, _NAN, length, _NAN, _NOT_CONVERGED)
@@ -276,7 +320,8 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float, phi: f
 def forward_loop(c, pressure, length, out, status):
     """:func:`forward_kernel` over 1-d arrays, into ``out`` (11, n) and ``status`` (n)."""
     for i in range(pressure.size):
-        values, status[i] = forward_kernel(c, pressure[i], length[i])
+        # floats, not numpy scalars: the same arithmetic as a scalar solve's
+        values, status[i] = forward_kernel(c, float(pressure[i]), float(length[i]))
         for k in range(11):
             out[k, i] = values[k]
 
@@ -284,7 +329,8 @@ def forward_loop(c, pressure, length, out, status):
 def inverse_loop(c, force, length, max_pressure, out, status):
     """:func:`inverse_kernel` over 1-d arrays, like :func:`forward_loop`."""
     for i in range(force.size):
-        values, status[i] = inverse_kernel(c, force[i], length[i], max_pressure[i])
+        values, status[i] = inverse_kernel(c, float(force[i]), float(length[i]),
+                                           float(max_pressure[i]))
         for k in range(11):
             out[k, i] = values[k]
 
@@ -292,7 +338,8 @@ def inverse_loop(c, force, length, max_pressure, out, status):
 def sensitivity_loop(c, pressure, length, phi, out):
     """:func:`sensitivity_kernel` over 1-d arrays, into ``out`` (2, n)."""
     for i in range(pressure.size):
-        out[0, i], out[1, i] = sensitivity_kernel(c, pressure[i], length[i], phi[i])
+        out[0, i], out[1, i] = sensitivity_kernel(c, float(pressure[i]), float(length[i]),
+                                                  float(phi[i]))
 
 
 def _run(loop_name, params, *inputs, rows=11, with_status=True):
