@@ -123,3 +123,19 @@ def test_the_compiled_and_the_interpreted_kernel_agree():
             np.testing.assert_allclose(jit[4], plain[4], rtol=1e-13, atol=0)   # phi
             np.testing.assert_allclose(jit[0], plain[0], rtol=1e-9, atol=1e-9 * np.nanmax(
                 np.abs(plain[7]), initial=1.0) * muscle.fibre_count)           # force
+
+
+def test_angles_below_the_smallest_normal_float_end_the_search():
+    # r0 = ri: the curve starts at 0 Pa, and a bound of 2.2e-308 Pa puts the end of the
+    # branch at phi ~ 5e-322, where a relative tolerance is 0 (found by a wider fuzz)
+    muscle = MuscleParameters(
+        initial_length=21.783136157084087, chamber_radius=0.0545098002804842,
+        end_cap_radius=0.0545098002804842, wall_thickness=0.3032467103132634,
+        rubber_youngs_modulus=107028091355.52081, fibre_count=42,
+        fibre_youngs_modulus=154905.5728654397, fibre_area=1.6666480475970345e-11,
+        max_strain=7.935383837284224, max_fibre_strain=10.0)
+    length = 22.212932105208736
+    for bound in (2.2e-308, 5e-324, 1e-300):
+        assert solve_pressure(muscle, 1.2e-4, length, bound).status is Status.UNREACHABLE
+    for pressure in (2.2e-308, 5e-324):
+        check(solve_force(muscle, pressure, length))
