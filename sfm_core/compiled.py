@@ -6,7 +6,9 @@ loaded a second time under private names and every function of theirs is replace
 there by its compiled version: the same source, compiled as it is, while the modules
 that Python imports stay plain (the scalar path and the tests' interpreted runs use
 them). Compiled code is cached beside the sources (``njit(cache=True)``), so only the
-first array solve after an install pays for compilation.
+first array solve after an install pays for compilation. Divisions follow IEEE rules
+(``error_model='numpy'``) rather than raising: the plain kernel, held by the fuzz test
+never to divide by zero, needs no check there, and the checks cost 5 % of a solve.
 
 Where numba cannot be imported, :func:`kernel` returns the plain Python loops after one
 warning: the same answers, far slower.
@@ -49,7 +51,7 @@ def _compiled_solve():
     for source, module in modules.items():
         for name, value in list(vars(module).items()):
             if inspect.isfunction(value) and value.__module__ == module.__name__:
-                compiled[name] = numba.njit(cache=True)(value)
+                compiled[name] = numba.njit(cache=True, error_model='numpy')(value)
                 setattr(module, name, compiled[name])
     # solve's own references to what it imported from equilibrium
     for name, value in list(vars(jit_solve).items()):

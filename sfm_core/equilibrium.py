@@ -52,6 +52,8 @@ class CurvePoint(NamedTuple):
     lever_slope: float        # dP / dphi                               [m/rad]
     force: float              # F = N T - p pi r_max^2, eq. (5)         [N]
     force_slope: float        # dF / dphi                               [N/rad]
+    sin_phi: float            # the angle's sine and cosine, for whoever needs them
+    cos_phi: float
 
 
 def shape_functions(phi: float):
@@ -107,7 +109,8 @@ def curve_point(c: ModelConstants, length: float, phi: float,
     pressure = resisting / pushed
     pressure_slope = (resisting_slope - pressure * pushed_slope) / pushed
     if not with_force:
-        return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, math.nan, math.nan)
+        return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, math.nan, math.nan,
+                          sin_phi, cos_phi)
     tan_half = sin_phi / (1.0 + cos_phi)
     max_radius = r0 + 0.5 * length * tan_half
     area = math.pi * max_radius * max_radius
@@ -116,7 +119,8 @@ def curve_point(c: ModelConstants, length: float, phi: float,
     force_slope = (count * ef_af * length / l0 * a - pressure_slope * area
                    - 2.0 * math.pi * pressure * max_radius * quarter_length
                    * (1.0 + tan_half * tan_half))
-    return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, force, force_slope)
+    return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, force, force_slope,
+                      sin_phi, cos_phi)
 
 
 class State(NamedTuple):

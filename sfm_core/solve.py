@@ -161,7 +161,7 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
             # S Ef Af (phi / l0 - sin phi / l) exactly
             model_first = False
             model = _model_step(x, point.lever * g, point.lever * slope + point.lever_slope * g,
-                                c.fibre_sum / length, math.sin(x), math.cos(x))
+                                c.fibre_sum / length, point.sin_phi, point.cos_phi)
             if lo < model < hi:
                 new = model
         point = curve_point(c, length, new, by_force)
