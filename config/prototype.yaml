@@ -6,7 +6,7 @@
 # the materials: rubber_youngs_modulus, wall_thickness, fibre_count, fibre_youngs_modulus,
 # fibre_area and max_strain below are ESTIMATES, to be calibrated on your own muscle
 # before the node's feed-forward is trusted. (max_strain 4.5 = the 450 % the paper quotes.)
-muscle_node:
+/**/muscle_node:       # the wildcard: rcl applies it to the node in any namespace
   ros__parameters:
     initial_length: 0.100          # l0 [m]
     chamber_radius: 0.006          # ri [m]

@@ -290,7 +290,7 @@ class MuscleParameters:
         return cls(**{name: values[name] for name in SPECS_BY_NAME})
 
 
-class _Loader(yaml.SafeLoader):
+class RosYamlLoader(yaml.SafeLoader):
     """YAML loader that reads 1e-7 and 2e5 as floats, as ROS 2 parameter files do.
 
     PyYAML follows YAML 1.1, where a float needs a dot ("1.0e-7"); ROS 2's parser
@@ -298,7 +298,7 @@ class _Loader(yaml.SafeLoader):
     """
 
 
-_Loader.add_implicit_resolver(
+RosYamlLoader.add_implicit_resolver(
     'tag:yaml.org,2002:float',
     re.compile(r'^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$'
                r'|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$'),
@@ -332,7 +332,7 @@ def load_parameters(path: str | Path | None = None) -> MuscleParameters:
 
 def parse_value(text: str) -> Any:
     """A parameter value written as in a YAML file or a ``-p name:=value`` argument."""
-    return yaml.load(text, Loader=_Loader)
+    return yaml.load(text, Loader=RosYamlLoader)
 
 
 def read_parameter_section(path: str | Path) -> dict[str, Any]:
@@ -349,7 +349,7 @@ def read_parameter_section(path: str | Path) -> dict[str, Any]:
     """
     path = Path(path)
     try:
-        document = yaml.load(path.read_text(), Loader=_Loader)
+        document = yaml.load(path.read_text(), Loader=RosYamlLoader)
     except (OSError, yaml.YAMLError) as error:
         raise ValueError(f'cannot read parameter file {path}: {error}') from None
     values = _ros_parameters(document)
@@ -379,5 +379,6 @@ def dump_parameters(parameters: MuscleParameters, extra: Mapping[str, Any] | Non
     if extra:
         values.update(extra)
     comment = ''.join(f'# {line}\n' for line in header.splitlines())
-    return comment + yaml.safe_dump({NODE_NAME: {'ros__parameters': values}},
+    # the wildcard key: rcl applies the file to the node in any namespace
+    return comment + yaml.safe_dump({f'/**/{NODE_NAME}': {'ros__parameters': values}},
                                     sort_keys=False)

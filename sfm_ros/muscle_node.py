@@ -16,9 +16,12 @@ the reason. Messages in, one core call, messages out: the model is sfm_core's.
 
 from __future__ import annotations
 
+import functools
 import gc
 import math
+import signal
 import sys
+import traceback
 from typing import NamedTuple
 
 import rclpy
@@ -28,19 +31,18 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter as RosParameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
 from sfm_core import (DEFAULT_MAX_PRESSURE, PARAMETER_SPECS, MuscleParameters, Status,
                       load_parameters, solve_force, solve_pressure)
-from sfm_core.params import SPECS_BY_NAME, parse_value, read_parameter_section
+from sfm_core.params import SPECS_BY_NAME
 from sfm_core.results import input_error
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
-from . import conversions
+from . import conversions, startup
 from .conversions import Reading
 
 NODE_NAME = 'muscle_node'
@@ -92,44 +94,12 @@ def _descriptor(description: str, minimum=None, maximum=None, integer=False):
     return descriptor
 
 
-def parameter_file_overrides(argv) -> list[RosParameter]:
-    """The ``muscle_node`` sections of the ``--params-file`` arguments, as overrides.
-
-    ``-p name:=value`` arguments are taken in their place among them.
-
-    rcl applies a section keyed ``muscle_node`` only to a node outside any namespace;
-    users expect the prototype's file to configure the node wherever it is placed
-    (``-r __ns:=/muscle``, a launch file's namespace), so the node reads it itself.
-    Later files win, as with rcl.
-    """
-    args = list(argv)
-    if '--ros-args' not in args:
-        return []
-    values = {}
-    ros_args = args[args.index('--ros-args') + 1:]
-    for flag, argument in zip(ros_args, ros_args[1:]):
-        if flag == '--params-file':
-            values.update(read_parameter_section(argument))
-        elif flag in ('-p', '--param'):
-            # a later -p must still win over an earlier file, as rcl has it
-            name, _, text = argument.partition(':=')
-            values[name] = parse_value(text)
-    declared = {spec.name: (int if spec.integer else float) for spec in PARAMETER_SPECS}
-    declared.update({s.name: type(s.default) for s in NODE_SETTINGS})
-    overrides = []
-    for name, value in values.items():
-        kind = declared.get(name)
-        if kind is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)          # YAML writes 101325 for a double
-        overrides.append(RosParameter(name, value=value))
-    return overrides
-
-
 class MuscleNode(Node):
     """Force from pressure and length; pressure for a target force."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        self._fault = None         # why the last callback failed, until one succeeds
         prototype = load_parameters()
         for spec in PARAMETER_SPECS:
             self.declare_parameter(spec.name, getattr(prototype, spec.name), _descriptor(
@@ -154,15 +124,47 @@ class MuscleNode(Node):
         self._command_pub = self.create_publisher(FluidPressure, 'pressure_command',
                                                   OUTPUT_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(FluidPressure, 'pressure', self._on_pressure, SENSOR_QOS)
-        self.create_subscription(Float64, 'length', self._on_length, SENSOR_QOS)
-        self.create_subscription(Float64, 'force_target', self._on_force_target, SENSOR_QOS)
-        self.create_service(InversePressure, 'inverse_pressure', self._inverse_pressure)
-        self.create_service(PredictForce, 'predict_force', self._predict_force)
-        self.create_timer(1.0, self._publish_diagnostics)
+        guarded = self._guarded
+        self.create_subscription(FluidPressure, 'pressure', guarded(self._on_pressure),
+                                 SENSOR_QOS)
+        self.create_subscription(Float64, 'length', guarded(self._on_length), SENSOR_QOS)
+        self.create_subscription(Float64, 'force_target', guarded(self._on_force_target),
+                                 SENSOR_QOS)
+        self.create_service(InversePressure, 'inverse_pressure',
+                            guarded(self._inverse_pressure))
+        self.create_service(PredictForce, 'predict_force', guarded(self._predict_force))
+        self.create_timer(1.0, guarded(self._publish_diagnostics))
         self.get_logger().info(
             f'serving the muscle model (l0 = {self._muscle.initial_length} m, '
             f'pressure reference: {self._setting("pressure_reference")})')
+
+    def _guarded(self, callback):
+        """``callback``, made unable to end the node.
+
+        An exception (a defect: the core reports bad input as a status) is logged as
+        one throttled ERROR with its traceback and shown in the diagnostics until an
+        input is served again; nothing is published, and a service answers
+        ``success: false`` with the reason.
+        """
+        @functools.wraps(callback)
+        def guarded(*args):
+            try:
+                return callback(*args)
+            except Exception as error:     # any defect: the node must outlive it
+                if not self.context.ok():
+                    return None                # shutting down: publishing fails, as it may
+                self._fault = f'{callback.__name__} failed: {type(error).__name__}: {error}'
+                self.get_logger().error(f'{self._fault}\n{traceback.format_exc()}',
+                                        throttle_duration_sec=WARN_PERIOD)
+                if len(args) == 2:             # a service's (request, response)
+                    response = args[1]
+                    response.success, response.message = False, self._fault
+                    for name in ('pressure', 'force'):
+                        if hasattr(response, name):
+                            setattr(response, name, math.nan)
+                    return response
+                return None
+        return guarded
 
     # -- parameters --------------------------------------------------------------------
 
@@ -237,6 +239,7 @@ class MuscleNode(Node):
                 # the force first: it is what a control loop waits for
                 self._force_pub.publish(Float64(data=force))
         self._last = record, stamp
+        self._fault = None
         # a MuscleState costs more to build than the solve: only for those who listen
         if self._state_pub.get_subscription_count():
             self._state_pub.publish(conversions.state_message(record, stamp))
@@ -313,6 +316,8 @@ class MuscleNode(Node):
         self._diagnostics_pub.publish(array)
 
     def _diagnosis(self):
+        if self._fault is not None:
+            return DiagnosticStatus.ERROR, self._fault
         if self._last is None:
             return DiagnosticStatus.WARN, 'waiting for pressure and length'
         timeout = self._setting('input_timeout')
@@ -330,26 +335,41 @@ class MuscleNode(Node):
 
 
 def main(args=None) -> int:
-    """Run the node until it is interrupted (SIGINT or an external shutdown)."""
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
     argv = sys.argv if args is None else args
-    rclpy.init(args=argv)
-    node = None
+    logger = rclpy.logging.get_logger(NODE_NAME)
     try:
-        node = MuscleNode(parameter_overrides=parameter_file_overrides(argv))
+        startup.check_arguments(argv, NODE_NAME, {s.name: s.default for s in NODE_SETTINGS})
+        rclpy.init(args=argv)
+    except (startup.StartupError, RuntimeError) as error:   # rcl's own refusals too
+        logger.fatal(f'cannot start: {error}')
+        return 2
+    node, code = None, 0
+    try:
+        node = MuscleNode()
         # what start-up allocated never dies: keep it out of the collector's passes,
         # which otherwise show in the latency tail of a 1 kHz stream
         gc.freeze()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, ParameterException) as error:    # invalid parameters at start-up
-        rclpy.logging.get_logger(NODE_NAME).fatal(f'cannot start: {error}')
-        return 2
+    except Exception as error:
+        if node is None and isinstance(error, (ValueError, ParameterException)):
+            logger.fatal(f'cannot start: {error}')       # invalid parameters
+            code = 2
+        elif rclpy.ok():
+            raise
+        # else SIGTERM's shutdown raced the executor, which then raises RCLError: a
+        # clean stop all the same
     finally:
+        # the terminal and ros2 launch both send SIGINT: a second one must not land in
+        # the clean-up
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
 if __name__ == '__main__':
