@@ -25,8 +25,11 @@ if(SFM_INSTALL_PYTHON_PACKAGES)
   ament_python_install_package(sfm_ros)
 endif()
 
-# where `ros2 run sfm_muscle muscle_node` and launch_ros look for it
-install(PROGRAMS nodes/muscle_node DESTINATION lib/${PROJECT_NAME})
+# where `ros2 run sfm_muscle muscle_node` and launch_ros look for it, with the interpreter
+# the package is built for in its first line (not whichever python comes first on PATH)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+configure_file(nodes/muscle_node.in ${CMAKE_CURRENT_BINARY_DIR}/muscle_node @ONLY)
+install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/muscle_node DESTINATION lib/${PROJECT_NAME})
 install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
 
 if(BUILD_TESTING)
