@@ -8,7 +8,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 SOURCES = ['sfm_core', 'sfm_ros', 'test', 'bench', 'setup.py', 'scripts/fix_ros_wheels.py',
-           'launch/muscle.launch.py', 'nodes/muscle_node']
+           'launch/muscle.launch.py', 'nodes/muscle_node.in']
 
 
 def test_flake8_and_pep257():

@@ -1,5 +1,6 @@
-"""Helpers of the ROS tests: the node as its own process, and a probe node."""
+"""Helpers of the ROS tests: the node as its own process, a probe node, its inputs."""
 
+import math
 import os
 import signal
 import subprocess
@@ -10,23 +11,34 @@ from pathlib import Path
 import pytest
 import rclpy
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from sfm_muscle.msg import MuscleState
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'prototype.yaml'
 EXECUTABLE = Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'muscle_node'
 TIMEOUT = 10.0   # discovery of a fresh process took 2-4 s here now and then
+AMBIENT = 101325.0
+NS = '/muscle'
+BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class NodeProcess:
     """The muscle node started as users start it, in its own process group."""
 
-    def __init__(self, namespace: str, *ros_args: str):
+    def __init__(self, namespace: str, *ros_args: str, params_file=CONFIG, command=None):
         if not EXECUTABLE.exists():
             pytest.fail(f'{EXECUTABLE} is missing: run scripts/setup (scripts/test does)')
         self.namespace = namespace
+        files = ['--params-file', str(params_file)] if params_file is not None else []
+        # the installed executable as it is, so that its first line picks the interpreter
+        command = command or [str(EXECUTABLE)]
         self.process = subprocess.Popen(
-            [sys.executable, str(EXECUTABLE), '--ros-args', '--params-file', str(CONFIG),
-             '-r', f'__ns:={namespace}', *ros_args],
+            [*command, '--ros-args', *files, '-r', f'__ns:={namespace}', *ros_args],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             start_new_session=True)
 
@@ -34,10 +46,16 @@ class NodeProcess:
         """True while the process runs."""
         return self.process.poll() is None
 
-    def stop(self) -> tuple[int, str]:
-        """SIGINT to its group, as Ctrl-C does; returns (exit code, output)."""
-        if self.alive():
-            os.killpg(self.process.pid, signal.SIGINT)
+    def stop(self, *signals: int) -> tuple[int, str]:
+        """Signals to its group, SIGINT as Ctrl-C does; returns (exit code, output).
+
+        With several ``signals`` they follow each other 10 ms apart, as the terminal's
+        Ctrl-C and ros2 launch's SIGINT do.
+        """
+        for number in signals or (signal.SIGINT,):
+            if self.alive():
+                os.killpg(self.process.pid, number)
+                time.sleep(0.01)
         try:
             output, _ = self.process.communicate(timeout=TIMEOUT)
         except subprocess.TimeoutExpired:
@@ -95,3 +113,56 @@ class Probe(Node):
         """Wait until ``publisher`` is matched by a subscriber."""
         self.wait_for(lambda: publisher.get_subscription_count() > 0, what)
         return publisher
+
+
+class Inputs:
+    """Publishers of pressure and length, and the node's outputs gathered."""
+
+    def __init__(self, probe, namespace=NS, pressure_qos=RELIABLE, reference='absolute'):
+        self.probe, self.reference = probe, reference
+        self.pressure = probe.connected(
+            probe.create_publisher(FluidPressure, f'{namespace}/pressure', pressure_qos),
+            'the node to subscribe to pressure')
+        self.length = probe.connected(
+            probe.create_publisher(Float64, f'{namespace}/length', RELIABLE),
+            'the node to subscribe to length')
+        self.forces = probe.collect(Float64, f'{namespace}/force')
+        self.states = probe.collect(MuscleState, f'{namespace}/state')
+        probe.wait_for(lambda: probe.count_publishers(f'{namespace}/state') > 0,
+                       'the node to publish state')
+
+    def send(self, gauge, length):
+        """Publish a length and a gauge pressure; return the new state they produce."""
+        return self._send(gauge, length)
+
+    def send_pressure(self, gauge):
+        """Publish only a pressure (the length stays); return the new state."""
+        return self._send(gauge, None)
+
+    def send_length(self, length):
+        """Publish only a length (the pressure stays); return the new state."""
+        return self._send(None, length)
+
+    def _send(self, gauge, length):
+        first = len(self.states)
+        reading = None if gauge is None else (
+            gauge + AMBIENT if self.reference == 'absolute' else gauge)
+
+        def publish():
+            if length is not None:
+                self.length.publish(Float64(data=length))
+            if reading is not None:
+                self.pressure.publish(FluidPressure(fluid_pressure=reading))
+
+        def arrived():
+            return len(self.states) > first and all((
+                length is None or _same(self.states[-1].length, length),
+                gauge is None or _same(self.states[-1].pressure, gauge)))
+
+        self.probe.wait_for(arrived, f'a state of p = {gauge} Pa, l = {length} m',
+                            again=publish)
+        return self.states[-1]
+
+
+def _same(a, b):
+    return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-12, abs=1e-9)

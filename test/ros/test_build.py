@@ -1,12 +1,13 @@
-"""The ROS package configures, builds and installs from a clean tree, with CMake and colcon."""
+"""The ROS package configures, builds and installs from a clean tree with CMake.
+
+The colcon route is the README's, run as written by test_readme.py.
+"""
 
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 from sfm_core import Status
 from sfm_muscle.msg import MuscleState
@@ -62,29 +63,9 @@ def test_cmake_configures_builds_and_installs(tmp_path):
     site = next(prefix.glob('lib/python3*/site-packages'))
     for package in ('sfm_core', 'sfm_ros', 'sfm_muscle'):
         assert (site / package / '__init__.py').exists(), package
-
-
-@pytest.mark.skipif(shutil.which('colcon', path=str(VENV / 'bin')) is None,
-                    reason='colcon is not installed in this environment')
-def test_colcon_builds_the_workspace(tmp_path):
-    workspace = tmp_path / 'ws'
-    clean_tree(workspace / 'src' / 'sfm_muscle')
-    run(['colcon', 'build', '--cmake-args', '-Wno-dev', f'-DPython3_EXECUTABLE={sys.executable}',
-         '-DBUILD_TESTING=OFF', f'-DCMAKE_PREFIX_PATH={VENV}'], workspace)
-    prefix = workspace / 'install' / 'sfm_muscle'
-    for what, path in installed_files(prefix).items():
-        assert path.exists(), f'{what} not installed by colcon at {path}'
-    # the installed core finds its installed prototype, away from the source tree
-    site = next(prefix.glob('lib/python3*/site-packages'))
-    check = subprocess.run(
-        [sys.executable, '-c', 'import sfm_core; print(sfm_core.__file__); '
-         'print(sfm_core.prototype_file()); print(sfm_core.load_parameters().fibre_count)'],
-        cwd=tmp_path, capture_output=True, text=True,
-        env=dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix)))
-    assert check.returncode == 0, check.stderr
-    module, prototype, count = check.stdout.split()
-    assert module.startswith(str(site)) and prototype.startswith(str(prefix))
-    assert count == '12'
+    # the node runs with the interpreter it was built for, whatever comes first on PATH
+    executable = installed_files(prefix)['executable']
+    assert executable.read_text().splitlines()[0] == f'#!{sys.executable}'
 
 
 def test_message_status_codes_are_the_cores():

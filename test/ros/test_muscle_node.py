@@ -10,7 +10,6 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
@@ -18,70 +17,12 @@ from sfm_core import Status, load_parameters, solve_force, solve_pressure
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
-from rostest_support import NodeProcess
-
-AMBIENT = 101325.0
-NS = '/muscle'
-BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+from rostest_support import AMBIENT, BEST_EFFORT, NS, RELIABLE, Inputs, NodeProcess
 
 
 @pytest.fixture(scope='module')
 def muscle():
     return load_parameters()
-
-
-class Inputs:
-    """Publishers of pressure and length, and the node's outputs gathered."""
-
-    def __init__(self, probe, namespace=NS, pressure_qos=RELIABLE, reference='absolute'):
-        self.probe, self.reference = probe, reference
-        self.pressure = probe.connected(
-            probe.create_publisher(FluidPressure, f'{namespace}/pressure', pressure_qos),
-            'the node to subscribe to pressure')
-        self.length = probe.connected(
-            probe.create_publisher(Float64, f'{namespace}/length', RELIABLE),
-            'the node to subscribe to length')
-        self.forces = probe.collect(Float64, f'{namespace}/force')
-        self.states = probe.collect(MuscleState, f'{namespace}/state')
-        probe.wait_for(lambda: probe.count_publishers(f'{namespace}/state') > 0,
-                       'the node to publish state')
-
-    def send(self, gauge, length):
-        """Publish a length and a gauge pressure; return the new state they produce."""
-        return self._send(gauge, length)
-
-    def send_pressure(self, gauge):
-        """Publish only a pressure (the length stays); return the new state."""
-        return self._send(gauge, None)
-
-    def send_length(self, length):
-        """Publish only a length (the pressure stays); return the new state."""
-        return self._send(None, length)
-
-    def _send(self, gauge, length):
-        first = len(self.states)
-        reading = None if gauge is None else (
-            gauge + AMBIENT if self.reference == 'absolute' else gauge)
-
-        def publish():
-            if length is not None:
-                self.length.publish(Float64(data=length))
-            if reading is not None:
-                self.pressure.publish(FluidPressure(fluid_pressure=reading))
-
-        def arrived():
-            return len(self.states) > first and all((
-                length is None or _same(self.states[-1].length, length),
-                gauge is None or _same(self.states[-1].pressure, gauge)))
-
-        self.probe.wait_for(arrived, f'a state of p = {gauge} Pa, l = {length} m',
-                            again=publish)
-        return self.states[-1]
-
-
-def _same(a, b):
-    return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-12, abs=1e-9)
 
 
 def test_force_is_the_cores_for_the_same_inputs(muscle_node, probe, muscle):
@@ -284,18 +225,6 @@ def test_stale_inputs_warn(probe, ros_context):
     finally:
         code, output = node.stop()
     assert code == 0, output
-
-
-def test_invalid_parameter_file_exits_with_a_message(ros_context, tmp_path):
-    bad = tmp_path / 'bad.yaml'
-    bad.write_text('muscle_node:\n  ros__parameters:\n    end_cap_radius: 0.001\n')
-    node = NodeProcess('/bad', '--params-file', str(bad))
-    try:
-        output, _ = node.process.communicate(timeout=30)
-    finally:
-        if node.alive():               # it should have refused to start: do not leak it
-            node.stop()
-    assert node.process.returncode == 2 and 'end_cap_radius' in output
 
 
 def test_sfm_ros_client_talks_to_the_node(muscle_node, probe, muscle):

@@ -1,0 +1,54 @@
+"""The README's commands for pip users, run as they are written there."""
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from test_build import installed_files
+
+ROOT = Path(__file__).resolve().parents[2]
+VENV = Path(sys.prefix)
+
+
+def readme_block(name: str) -> str:
+    """The bash block after ``<!-- tested: name -->`` in README.md."""
+    text = (ROOT / 'README.md').read_text()
+    match = re.search(rf'<!-- tested: {re.escape(name)} -->\n```bash\n(.*?)```', text, re.S)
+    assert match, f'README.md has no tested block {name!r}'
+    return match.group(1)
+
+
+def run_block(name: str, then: str = '', **environment) -> str:
+    """Run a README block in bash from the repository, then ``then``; its output."""
+    env = {k: v for k, v in os.environ.items() if k not in ('VIRTUAL_ENV', 'PYTHONPATH')}
+    env.update(environment)
+    result = subprocess.run(['bash', '-c', f'set -eo pipefail\n{readme_block(name)}\n{then}'],
+                            cwd=ROOT, capture_output=True, text=True, env=env, timeout=600)
+    assert result.returncode == 0, f'{name}:\n{result.stdout}\n{result.stderr}'
+    return result.stdout
+
+
+def test_a_second_terminal_finds_the_package():
+    output = run_block('second terminal', then='python -c "import sfm_muscle.srv, sfm_ros"')
+    assert str(VENV) in output.split()[-1].split(':')
+
+
+def test_the_colcon_route_builds_and_sources_the_workspace(tmp_path):
+    workspace = tmp_path / 'ws'
+    output = run_block('colcon', WS=str(workspace), then='\n'.join([
+        'echo "prefix $AMENT_PREFIX_PATH"',
+        'python -c "import sfm_core; print(\'core\', sfm_core.__file__, '
+        'sfm_core.prototype_file())"']))
+    prefix = workspace / 'install' / 'sfm_muscle'
+    for what, path in installed_files(prefix).items():
+        assert path.exists(), f'{what} not installed by colcon at {path}'
+    values = dict(line.split(' ', 1) for line in output.splitlines()
+                  if line.startswith(('prefix ', 'core ')))
+    assert str(prefix) in values['prefix'].split(':')
+    # the workspace's own installed core, with its installed prototype
+    module, prototype = values['core'].split()
+    assert module.startswith(str(prefix)) and prototype.startswith(str(prefix))
+    executable = prefix / 'lib' / 'sfm_muscle' / 'muscle_node'
+    assert executable.read_text().splitlines()[0] == f'#!{VENV}/bin/python'
