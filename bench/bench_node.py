@@ -130,8 +130,10 @@ def main():
     args = parser.parse_args()
     count = int(args.seconds * args.rate)
     muscle = load_parameters()
-    gauges = [2e5 + k for k in range(count)]                       # distinct, 2-3 bar
-    targets = [100.0 + 0.1 * k for k in range(count)]
+    # distinct values, within what the muscle pulls with its fibres below their limit:
+    # 2-3 bar, and 100-1500 N at 5 % contraction (outside, the node rightly stays silent)
+    gauges = [2e5 + 1e5 * k / count for k in range(count)]
+    targets = [100.0 + 1400.0 * k / count for k in range(count)]
     forces = [solve_force(muscle, p, LENGTH).force for p in gauges]
     commands = [solve_pressure(muscle, t, LENGTH).pressure + AMBIENT for t in targets]
 
