@@ -60,6 +60,18 @@ def mckibben_force(pressure, contraction, radius, braid_angle=DEFAULT_BRAID_ANGL
     return force if np.ndim(force) else float(force)
 
 
+def inflated_radius_ratio(contraction, braid_angle=DEFAULT_BRAID_ANGLE, correction=1.0):
+    """The radius ratio r / r0 of a McKibben muscle at a contraction [1].
+
+    With b the thread length, l = b cos(theta) and r = b sin(theta) / (2 pi n), so
+    cos(theta) = (1 - eps) cos(theta0) and r / r0 = sin(theta) / sin(theta0) (with
+    Tondu and Lopez's k eps for eps, as in :func:`mckibben_force`).
+    """
+    stretch = (1.0 - correction * np.asarray(contraction, dtype=float)) * math.cos(braid_angle)
+    ratio = np.sqrt(np.maximum(1.0 - stretch * stretch, 0.0)) / math.sin(braid_angle)
+    return ratio if np.ndim(ratio) else float(ratio)
+
+
 def free_contraction(braid_angle=DEFAULT_BRAID_ANGLE, correction=1.0) -> float:
     """The contraction at which an unloaded McKibben muscle stops [1]."""
     return (1.0 - 1.0 / (math.sqrt(3.0) * math.cos(braid_angle))) / correction

@@ -12,8 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from .design import Characteristic, Sweep, characteristic, sweep
-from .mckibben import mckibben_force
+from .design import Characteristic, Sweep, characteristic, mckibben_forces, sweep
 from .params import MuscleParameters
 
 BAR = 1e5
@@ -33,9 +32,25 @@ def _save(figure, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    # 'tight': the legend below the axes (see _legend) is part of the picture
+    figure.savefig(path, dpi=110, bbox_inches='tight')
     _pyplot().close(figure)
     return path
+
+
+def _legend(axes, *others, columns=2):
+    """One legend for ``axes`` and ``others`` (a twin), below the plot: clear of the data."""
+    handles, labels = axes.get_legend_handles_labels()
+    for other in others:
+        more_handles, more_labels = other.get_legend_handles_labels()
+        handles, labels = handles + more_handles, labels + more_labels
+    axes.legend(handles, labels, loc='upper center', bbox_to_anchor=(0.5, -0.15),
+                ncols=columns, fontsize='small', frameon=False)
+
+
+def _pulling(force):
+    """Forces where the muscle pulls (F > 0): like the paper's figures, no pushing."""
+    return np.where(force > 0, force, np.nan)
 
 
 def plot_force_vs_contraction(result: Characteristic, path, title='') -> Path:
@@ -43,12 +58,11 @@ def plot_force_vs_contraction(result: Characteristic, path, title='') -> Path:
     plt = _pyplot()
     figure, axes = plt.subplots(figsize=(6.4, 4.4))
     for pressure, force in zip(result.pressure, result.force):
-        axes.plot(100 * result.contraction, np.where(force > 0, force, np.nan),
-                  label=f'p = {pressure / BAR:g} bar')
+        axes.plot(100 * result.contraction, _pulling(force), label=f'p = {pressure / BAR:g} bar')
     axes.set(xlabel='contraction ratio Δl [%]', ylabel='pulling force F [N]',
              title=title or 'Pulling force vs contraction ratio')
     axes.grid(True, alpha=0.3)
-    axes.legend()
+    _legend(axes, columns=4)
     return _save(figure, path)
 
 
@@ -58,7 +72,7 @@ def plot_force_vs_pressure(result: Characteristic, path, title='') -> Path:
     figure, axes = plt.subplots(figsize=(6.4, 4.4))
     for index, contraction in enumerate(result.contraction):
         force = result.force[:, index]
-        line, = axes.plot(result.pressure / BAR, np.where(force > 0, force, np.nan),
+        line, = axes.plot(result.pressure / BAR, _pulling(force),
                           label=f'Δl = {100 * contraction:g} %')
         threshold = result.threshold_pressure[index]
         if np.isfinite(threshold):
@@ -66,7 +80,7 @@ def plot_force_vs_pressure(result: Characteristic, path, title='') -> Path:
     axes.set(xlabel='supply pressure p [bar]', ylabel='pulling force F [N]',
              title=title or 'Pulling force vs pressure (dots: threshold pressures)')
     axes.grid(True, alpha=0.3)
-    axes.legend()
+    _legend(axes, columns=5)
     return _save(figure, path)
 
 
@@ -79,7 +93,7 @@ def plot_sweep(result: Sweep, path, title='', strain=True) -> Path:
     for i, pressure in enumerate(result.pressure):
         for j, contraction in enumerate(result.contraction):
             label = f'p = {pressure / BAR:g} bar, Δl = {100 * contraction:g} %'
-            line, = force_axes.plot(x, result.force[:, i, j], label=label)
+            line, = force_axes.plot(x, _pulling(result.force[:, i, j]), label=label)
             if strain_axes is not None:
                 strain_axes.plot(x, 100 * result.max_strain[:, i, j], '--',
                                  color=line.get_color())
@@ -87,13 +101,12 @@ def plot_sweep(result: Sweep, path, title='', strain=True) -> Path:
         strain_axes.axhline(100 * result.strain_limit, color='red', linewidth=1,
                             label=f'strain limit {100 * result.strain_limit:g} %')
         strain_axes.set_ylabel('maximum hoop strain [%] (dashed)')
-        strain_axes.legend(loc='lower right')
     name = 'initial length l0' if result.parameter == 'initial_length' \
         else 'initial radius ri = r0'
     force_axes.set(xlabel=f'{name} [mm]', ylabel='pulling force F [N]',
                    title=title or f'Pulling force vs {name}')
     force_axes.grid(True, alpha=0.3)
-    force_axes.legend(loc='upper left', fontsize='small')
+    _legend(force_axes, *([strain_axes] if strain_axes is not None else []))
     return _save(figure, path)
 
 
@@ -122,22 +135,31 @@ def plot_sweep_panels(result: Sweep, path, title='') -> Path:
 
 def plot_mckibben(params: MuscleParameters, pressures, contractions, path,
                   braid_angle, correction=1.0) -> Path:
-    """The straight-fibres muscle beside a McKibben muscle of the same radius."""
+    """The straight-fibres muscle beside McKibben muscles, in two views.
+
+    Dotted: of the same rest radius; dashed: of the same inflated radius at each point.
+    """
     plt = _pyplot()
     result = characteristic(params, pressures, contractions)
     figure, axes = plt.subplots(figsize=(6.4, 4.4))
-    for pressure, force in zip(result.pressure, result.force):
-        line, = axes.plot(100 * result.contraction, np.where(force > 0, force, np.nan),
+    for i, (pressure, force) in enumerate(zip(result.pressure, result.force)):
+        line, = axes.plot(100 * result.contraction, _pulling(force),
                           label=f'straight fibres, {pressure / BAR:g} bar')
-        mckibben = mckibben_force(pressure, result.contraction, params.end_cap_radius,
-                                  braid_angle, correction)
-        axes.plot(100 * result.contraction, np.where(mckibben > 0, mckibben, np.nan), ':',
-                  color=line.get_color(), label=f'McKibben, {pressure / BAR:g} bar')
+        views = np.array([mckibben_forces(pressure, c, r, params.end_cap_radius, braid_angle,
+                                          correction)
+                          for c, r in zip(result.contraction, result.max_radius[i])])
+        axes.plot(100 * result.contraction, _pulling(views[:, 0]), ':',
+                  color=line.get_color(),
+                  label=f'McKibben same rest radius, {pressure / BAR:g} bar')
+        axes.plot(100 * result.contraction, _pulling(views[:, 1]), '--',
+                  color=line.get_color(), label=f'McKibben same inflated radius, '
+                                                f'{pressure / BAR:g} bar')
+    model = 'Tondu-Lopez' if correction != 1.0 else 'Chou-Hannaford'
     axes.set(xlabel='contraction ratio Δl [%]', ylabel='pulling force F [N]',
-             title=f'Straight fibres vs McKibben (r0 = {1000 * params.end_cap_radius:g} mm, '
-                   f'braid {np.degrees(braid_angle):g}°)')
+             title=f'Straight fibres vs McKibben ({model}, r0 = '
+                   f'{1000 * params.end_cap_radius:g} mm, braid {np.degrees(braid_angle):g}°)')
     axes.grid(True, alpha=0.3)
-    axes.legend(fontsize='small')
+    _legend(axes, columns=1)
     return _save(figure, path)
 
 
