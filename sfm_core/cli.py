@@ -22,13 +22,14 @@ import csv
 import json
 import logging
 import math
+import os
+import re
 import sys
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from .mckibben import mckibben_force
 from .params import (PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_parameters,
                      load_parameters)
 from .results import Equilibrium, Status, input_error
@@ -47,6 +48,10 @@ FIELD_UNITS = {
 
 class UsageError(Exception):
     """Bad input on the command line: reported in one line, exit code 2."""
+
+
+class NoAnswer(Exception):
+    """No acceptable answer (an infeasible design, a degenerate fit): exit code 3."""
 
 
 def _override(text: str) -> tuple[str, float]:
@@ -127,6 +132,9 @@ def _parser() -> argparse.ArgumentParser:
                                   '[m] or contraction [1]')
     fit.add_argument('--out', metavar='FILE.yaml',
                      help='write the calibrated parameters (the node loads it as is)')
+    fit.add_argument('--weighting', choices=('relative', 'absolute'), default='relative',
+                     help='errors of the measured forces: a share of the force (relative, '
+                          'as a load cell\'s; the default) or the same on every row')
     mckibben = commands.add_parser('mckibben', parents=[common, output, grid],
                                    help='beside a McKibben muscle of the same radius')
     mckibben.add_argument('--braid-angle', type=float, default=25.0,
@@ -180,9 +188,10 @@ class Table(NamedTuple):
 
 def _emit(table: Table, args) -> None:
     if args.json:
-        print(json.dumps({'title': table.title, 'columns': table.columns,
-                          'rows': [[_json_value(v) for v in row] for row in table.rows],
-                          **table.extra}))
+        fields = {'title': table.title, 'columns': table.columns,
+                  'rows': [[_json_value(v) for v in row] for row in table.rows]} \
+            if table.columns else {}
+        print(json.dumps({**fields, **{k: _json_value(v) for k, v in table.extra.items()}}))
         return
     if args.csv:
         writer = csv.writer(sys.stdout, lineterminator='\n')
@@ -206,15 +215,45 @@ def _cell(value) -> str:
 
 
 def _floats(text: str) -> list[float]:
-    """A list of numbers: '1e5,2e5,3e5' or a range 'start:stop:count'."""
+    """A non-empty list of finite numbers: '1e5,2e5,3e5' or a range 'start:stop:count'."""
     try:
         if ':' in text:
             start, stop, count = text.split(':')
-            return list(np.linspace(float(start), float(stop), int(count)))
-        return [float(v) for v in text.split(',') if v.strip()]
+            if int(count) < 1:
+                raise argparse.ArgumentTypeError(f'{text!r}: the count must be at least 1')
+            values = list(np.linspace(float(start), float(stop), int(count)))
+        else:
+            values = [float(v) for v in text.split(',') if v.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f'{text!r}: expected numbers "a,b,c" or a range "start:stop:count"') from None
+    if not values:
+        raise argparse.ArgumentTypeError(f'{text!r}: no values')
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f'{text!r}: every value must be finite')
+    return [float(v) for v in values]
+
+
+def _check_grid(option: str, values, low=-math.inf, high=math.inf, what='') -> None:
+    """Refuse grid values outside (low, high), naming the option and the value."""
+    for value in values:
+        if not low < value < high:
+            raise UsageError(f'{option}: {value:g} is out of range: {what}')
+
+
+def _writable(option: str, path: str, directory: bool = False) -> None:
+    """Refuse an output path that cannot be written, before anything is computed."""
+    target = Path(path)
+    parent = target if directory and target.exists() else target.parent
+    if directory and target.exists() and not target.is_dir():
+        raise UsageError(f'{option} {path}: exists and is not a directory')
+    if not directory and target.is_dir():
+        raise UsageError(f'{option} {path}: is a directory, not a file')
+    existing = parent
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK):
+        raise UsageError(f'{option} {path}: {existing} is not a writable directory')
 
 
 def _progress(done: int, total: int) -> None:
@@ -226,8 +265,16 @@ def _progress(done: int, total: int) -> None:
         logger.info('%d/%d', done, total)
 
 
+def _check_design_grids(args) -> None:
+    _check_grid('--contractions', getattr(args, 'contractions', ()), high=1.0,
+                what='a contraction below 1 (a length above 0)')
+    if getattr(args, 'plot', None):
+        _writable('--plot', args.plot)
+
+
 def _characteristic(params, args) -> Table:
     from . import design    # scipy: loaded only by the commands that use it
+    _check_design_grids(args)
     result = design.characteristic(params, args.pressures, args.contractions)
     if args.plot:
         from . import plot
@@ -248,6 +295,8 @@ def _characteristic(params, args) -> Table:
 
 def _sweep(params, args) -> Table:
     from . import design    # scipy: loaded only by the commands that use it
+    _check_design_grids(args)
+    _check_grid('--values', args.values, low=0.0, what='initial lengths and radii above 0 m')
     parameter = 'initial_length' if args.parameter == 'length' else 'radius'
     result = design.sweep(params, parameter, args.values, args.pressures, args.contractions,
                           progress=_progress)
@@ -274,6 +323,8 @@ def _sweep(params, args) -> Table:
 
 def _optimise(params, args) -> Table:
     from . import design    # scipy: loaded only by the commands that use it
+    if args.out:
+        _writable('--out', args.out)
     result = design.optimise(params, args.force, args.contraction, args.pressure,
                              tuple(args.length_bounds), tuple(args.radius_bounds),
                              progress=_progress)
@@ -282,33 +333,56 @@ def _optimise(params, args) -> Table:
         ('radius [m]', result.radius), ('force [N]', result.force),
         ('force_margin [1]', result.force_margin), ('max_strain [1]', result.max_strain),
         ('strain_margin [1]', result.strain_margin))]
+    table = Table(result.message, ['quantity', 'value'], rows, {'message': result.message})
+    if not result.feasible:
+        _emit(table, args)                  # the closest design, for what it is worth
+        raise NoAnswer(f'{result.message}; nothing written')
     if args.out:
         Path(args.out).write_text(dump_parameters(
             result.params, header=f'sfm optimise: {result.message}'))
-    return Table(result.message, ['quantity', 'value'], rows, {'message': result.message})
+    return table
 
 
 def _fit(params, args) -> Table:
     from . import design    # scipy: loaded only by the commands that use it
+    if args.out:
+        _writable('--out', args.out)
     data = design.read_measurements(args.data, params.initial_length)
-    result = design.calibrate(params, data)
+    try:
+        result = design.calibrate(params, data, args.weighting)
+    except design.FitError as error:
+        raise NoAnswer(f'{args.data}: {error}; nothing written') from None
     if args.out:
         Path(args.out).write_text(dump_parameters(result.params, header=(
             f'calibrated by sfm fit on {args.data}: E*s = {result.rubber_stiffness:.6g} '
             f'+- {result.rubber_stiffness_std:.3g} N/m, Ef*Af = {result.fibre_stiffness:.6g} '
             f'+- {result.fibre_stiffness_std:.3g} N, rms residual {result.rms:.4g} N')))
+    if args.json:
+        # named fields, for programs
+        return Table('', [], [], {
+            'E_s': result.rubber_stiffness, 'E_s_stderr': result.rubber_stiffness_std,
+            'Ef_Af': result.fibre_stiffness, 'Ef_Af_stderr': result.fibre_stiffness_std,
+            'correlation': result.correlation, 'rms_residual': result.rms,
+            'rows': result.rows, 'rows_down_weighted': result.outliers,
+            'weighting': result.weighting,
+            'rubber_youngs_modulus': result.params.rubber_youngs_modulus,
+            'fibre_area': result.params.fibre_area,
+            'residuals': [float(r) for r in result.residuals]})
     rows = [['E*s [N/m]', result.rubber_stiffness, result.rubber_stiffness_std],
             ['Ef*Af [N]', result.fibre_stiffness, result.fibre_stiffness_std],
             ['rubber_youngs_modulus [Pa]', result.params.rubber_youngs_modulus, math.nan],
             ['fibre_area [m^2]', result.params.fibre_area, math.nan],
             ['rms residual [N]', result.rms, math.nan]]
-    return Table(f'Calibration on {data.force.size} rows (geometry, s and Ef as given)',
+    return Table(f'Calibration on {result.rows} rows ({result.weighting} errors; geometry, '
+                 f's and Ef as given), {result.outliers} down-weighted as outliers; '
+                 f'correlation of the estimates {result.correlation:.3f}',
                  ['quantity', 'value', 'standard error'], rows,
                  {'residuals [N]': [float(r) for r in result.residuals]})
 
 
 def _mckibben(params, args) -> Table:
     from . import design    # scipy: loaded only by the commands that use it
+    _check_design_grids(args)
     angle = math.radians(args.braid_angle)
     result = design.characteristic(params, args.pressures, args.contractions)
     if args.plot:
@@ -317,20 +391,26 @@ def _mckibben(params, args) -> Table:
                                                    args.plot, angle, args.correction))
     columns = ['contraction [1]']
     for p in result.pressure:
-        columns += [f'straight {p / 1e5:g} bar [N]', f'McKibben {p / 1e5:g} bar [N]']
+        columns += [f'straight {p / 1e5:g} bar [N]',
+                    f'McKibben same rest radius {p / 1e5:g} bar [N]',
+                    f'McKibben same inflated radius {p / 1e5:g} bar [N]']
     rows = []
     for j, c in enumerate(result.contraction):
         row = [float(c)]
         for i, p in enumerate(result.pressure):
-            row += [float(result.force[i, j]), float(mckibben_force(
-                p, c, params.end_cap_radius, angle, args.correction))]
+            row += [float(result.force[i, j]),
+                    *design.mckibben_forces(p, c, result.max_radius[i, j],
+                                            params.end_cap_radius, angle, args.correction)]
         rows.append(row)
-    return Table(f'Straight fibres vs McKibben (Chou-Hannaford, braid {args.braid_angle:g} '
-                 f'deg, k = {args.correction:g}, radius {params.end_cap_radius:g} m)',
-                 columns, rows, {})
+    model = ('Tondu-Lopez' if args.correction != 1.0 else 'Chou-Hannaford')
+    return Table(f'Straight fibres vs McKibben ({model}, braid {args.braid_angle:g} deg, '
+                 f'k = {args.correction:g}): of the same rest radius '
+                 f'{params.end_cap_radius:g} m, and of the same inflated radius as the '
+                 'straight-fibres barrel at each point', columns, rows, {})
 
 
 def _figures(params, args) -> Table:
+    _writable('--out', args.out, directory=True)
     from . import plot
     written = plot.paper_figures(params, args.out,
                                  progress=lambda name: logger.info('drawing %s', name))
@@ -349,11 +429,27 @@ def _with_output_defaults(args):
     return args
 
 
+#: A number argparse would take for an option: -1e5, -.5, -inf.
+_NEGATIVE = re.compile(r'^-(\d|\.\d|inf$|nan$)', re.IGNORECASE)
+
+
+def _negative_numbers(argv: Sequence[str]) -> list[str]:
+    """``--option -1e5`` as ``--option=-1e5``: argparse reads only -1 or -1.5 as numbers."""
+    joined: list[str] = []
+    for argument in argv:
+        if (_NEGATIVE.match(argument) and joined and joined[-1].startswith('--')
+                and '=' not in joined[-1]):
+            joined[-1] = f'{joined[-1]}={argument}'
+        else:
+            joined.append(argument)
+    return joined
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (0 ok, 2 bad input)."""
+    """Run the CLI; returns the exit code (0 ok, 2 bad input, 3 no acceptable answer)."""
     logging.basicConfig(level=logging.WARNING, format='sfm: %(message)s', stream=sys.stderr)
     logger.setLevel(logging.INFO)
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(_negative_numbers(sys.argv[1:] if argv is None else argv))
     try:
         params = _parameters(args)
         if args.command == 'force':
@@ -372,6 +468,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ValueError) as error:
         print(f'sfm: error: {error}', file=sys.stderr)
         return 2
+    except NoAnswer as error:
+        print(f'sfm: {error}', file=sys.stderr)
+        return 3
     except BrokenPipeError:          # `sfm ... | head`: the reader has what it wanted
         sys.stderr.close()
         return 0
