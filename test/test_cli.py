@@ -1,6 +1,7 @@
 """The `sfm` command, run as users run it."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -111,7 +112,9 @@ def test_sweep_optimise_mckibben_commands(capsys, tmp_path):
     assert load_parameters(design_file).chamber_radius == out['rows'][2][1]
     assert main(['mckibben', '--csv', '--pressures', '3e5', '--plot',
                  str(tmp_path / 'mk.png')]) == 0
-    assert 'McKibben 3 bar [N]' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert 'McKibben same rest radius 3 bar [N]' in out
+    assert 'McKibben same inflated radius 3 bar [N]' in out
     assert (tmp_path / 'mk.png').stat().st_size > 10_000
 
 
@@ -125,12 +128,13 @@ def test_fit_command_writes_parameters_the_node_loads(capsys, tmp_path, prototyp
     data.write_text('\n'.join(rows) + '\n')
     out_file = tmp_path / 'calibrated.yaml'
     out = run_json(capsys, 'fit', str(data), '--out', str(out_file), '--json')
-    assert out['rows'][0][1] == pytest.approx(1.5e6 * truth.wall_thickness, rel=1e-6)
+    assert out['E_s'] == pytest.approx(1.5e6 * truth.wall_thickness, rel=1e-6)
+    assert out['rows'] == 5 and out['E_s_stderr'] >= 0 and -1 <= out['correlation'] <= 1
     from sfm_core.params import read_parameter_section
     section = read_parameter_section(out_file)
     assert section['rubber_youngs_modulus'] == pytest.approx(1.5e6, rel=1e-6)
     bad = tmp_path / 'bad.csv'
-    bad.write_text('pressure,length,force\n1,2,x\n1,1,1\n1,1,1\n')
+    bad.write_text('pressure,length,force\n1e5,0.1,x\n1e5,0.1,1\n1e5,0.1,1\n')
     assert main(['fit', str(bad)]) == 2
     assert 'row 2, column 3 (force)' in capsys.readouterr().err
 
@@ -152,3 +156,102 @@ def test_bad_design_input_exits_2(capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(['sweep', 'radius', '--values', 'a:b:c'])
     assert exit_info.value.code == 2
+
+
+def refused(capsys, code, *argv):
+    """Run the CLI, expect exit ``code``; its one line on stderr."""
+    try:
+        result = main(list(argv))
+    except SystemExit as exit:          # argparse's own refusals
+        result = exit.code
+    err = capsys.readouterr().err
+    assert result == code, err
+    # argparse's usage lines and a long command's progress ('sfm: 3/15') aside
+    lines = [line for line in err.splitlines() if line and not line.startswith(
+        ('usage:', ' ')) and not re.fullmatch(r'sfm: \d+/\d+', line)]
+    return lines[-1]
+
+
+@pytest.mark.parametrize('text, fragment', [
+    ('pressure,length,force\n-1e5,0.1,10\n2e5,0.1,10\n2e5,0.1,10\n', 'row 2, column 1'),
+    ('pressure,length,force\n2e5,0,10\n2e5,0.1,10\n2e5,0.1,10\n', 'row 2, column 2'),
+    ('pressure,length,pressure,force\n2e5,0.1,2e5,10\n', "'pressure' appears 2 times"),
+    ('pressure,length,force\n1e300,0.1,10\n2e5,0.1,10\n2e5,0.1,10\n', 'row 2, column 1'),
+])
+def test_fit_refuses_bad_rows_and_writes_nothing(capsys, tmp_path, text, fragment):
+    data, out = tmp_path / 'data.csv', tmp_path / 'out.yaml'
+    data.write_text(text)
+    line = refused(capsys, 2, 'fit', str(data), '--out', str(out))
+    assert fragment in line and not out.exists()
+
+
+def test_a_degenerate_fit_exits_3_and_writes_nothing(capsys, tmp_path):
+    data, out = tmp_path / 'data.csv', tmp_path / 'out.yaml'
+    data.write_text('pressure,length,force\n' + '2e5,0.095,1000\n' * 5)
+    assert 'singular' in refused(capsys, 3, 'fit', str(data), '--out', str(out))
+    assert not out.exists()
+
+
+def test_an_infeasible_design_exits_3_prints_the_closest_and_writes_nothing(capsys, tmp_path):
+    out = tmp_path / 'design.yaml'
+    assert main(['optimise', '--force', '1e6', '--contraction', '0.05', '--pressure', '2e5',
+                 '--length-bounds', '0.03', '0.1', '--radius-bounds', '0.003', '0.01',
+                 '--out', str(out)]) == 3
+    captured = capsys.readouterr()
+    assert 'feasible' in captured.out and 'False' in captured.out
+    assert 'no design' in captured.err and 'nothing written' in captured.err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('command', [
+    ['fit', 'data.csv', '--out', '{file}/x.yaml'],
+    ['optimise', '--force', '300', '--contraction', '0.05', '--pressure', '2e5', '--out',
+     '{file}/x.yaml'],
+    ['figures', '--out', '{file}/figures'],
+    ['characteristic', '--plot', '{file}/x.png'],
+    ['fit', 'data.csv', '--out', '{dir}'],
+])
+def test_an_unwritable_output_is_refused_before_computing(capsys, tmp_path, command):
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('not a directory')
+    (tmp_path / 'data.csv').write_text('pressure,length,force\n')   # refused only later
+    argv = [a.replace('{file}', str(blocker)).replace('{dir}', str(tmp_path))
+            .replace('data.csv', str(tmp_path / 'data.csv')) for a in command]
+    line = refused(capsys, 2, *argv)
+    assert str(tmp_path) in line and ('writable' in line or 'directory' in line), line
+
+
+@pytest.mark.parametrize('grid, fragment', [
+    (['--contractions', '0:2:5'], 'contraction below 1'),
+    (['--pressures', '1:2:0'], 'count must be at least 1'),
+    (['--pressures', ''], 'no values'),
+    (['--pressures', '1e5,inf'], 'finite'),
+])
+def test_bad_grids_are_refused(capsys, grid, fragment):
+    assert fragment in refused(capsys, 2, 'characteristic', *grid)
+
+
+def test_negative_numbers_in_exponent_form_are_numbers(capsys):
+    out = run_json(capsys, 'force', '--pressure', '-1e5', '--length', '0.1', '--json')
+    assert out['pressure'] == -1e5 and out['status'] == 'slack'
+    assert '--length = -0.1 m' in refused(capsys, 2, 'force', '--pressure', '2e5',
+                                          '--length', '-1e-1')
+
+
+def test_fit_json_has_named_fields(capsys, tmp_path, prototype):
+    rows = ['pressure,contraction,force']
+    for p, c in [(1e5, 0.0), (2e5, 0.02), (3e5, 0.05), (4e5, 0.08), (2.5e5, 0.1), (3e5, 0)]:
+        force = solve_force(prototype, p, 0.1 * (1 - c)).force
+        rows.append(f'{p},{c},{force * (1.003 if p > 2e5 else 0.998)}')
+    data = tmp_path / 'data.csv'
+    data.write_text('\n'.join(rows) + '\n')
+    out = run_json(capsys, 'fit', str(data), '--json')
+    for name in ('E_s', 'E_s_stderr', 'Ef_Af', 'Ef_Af_stderr', 'correlation',
+                 'rms_residual', 'rows', 'rows_down_weighted'):
+        assert name in out, name
+    assert out['rows'] == 6 and out['weighting'] == 'relative'
+
+
+def test_mckibben_names_tondu_lopez_for_a_correction(capsys):
+    out = run_json(capsys, 'mckibben', '--pressures', '3e5', '--correction', '1.25', '--json')
+    assert 'Tondu-Lopez' in out['title'] and 'k = 1.25' in out['title']

@@ -7,7 +7,7 @@ import pytest
 
 from sfm_core import Status, solve_force, solve_pressure
 from sfm_core import design
-from sfm_core.mckibben import free_contraction, mckibben_force
+from sfm_core.mckibben import free_contraction, inflated_radius_ratio, mckibben_force
 
 BAR = 1e5
 
@@ -110,6 +110,56 @@ def test_calibration_recovers_the_products_within_their_uncertainty(prototype):
     assert fit.rms < 0.05 * np.median(synthetic(truth).force)
 
 
+def test_standard_errors_hold_on_noise_proportional_to_the_force(prototype):
+    # 20 data sets with 1 % proportional noise: each product within 2 reported standard
+    # errors in at least 17 of 20, within 3 in all
+    truth = prototype.replace(rubber_youngs_modulus=1.6e6, fibre_area=1.4e-7)
+    products = (truth.rubber_youngs_modulus * truth.wall_thickness, truth.fibre_stiffness)
+    within_2, within_3 = np.zeros(2, int), np.zeros(2, int)
+    for seed in range(20):
+        fit = design.calibrate(prototype, synthetic(truth, seed=100 + seed))
+        z = np.abs(np.array([fit.rubber_stiffness, fit.fibre_stiffness]) - products) / (
+            np.array([fit.rubber_stiffness_std, fit.fibre_stiffness_std]))
+        within_2 += z <= 2
+        within_3 += z <= 3
+    assert np.all(within_2 >= 17) and np.all(within_3 == 20), (within_2, within_3)
+
+
+def test_gross_outliers_inflate_neither_estimates_nor_errors(prototype):
+    truth = prototype.replace(rubber_youngs_modulus=1.6e6, fibre_area=1.4e-7)
+    data = synthetic(truth, seed=7)
+    clean = design.calibrate(prototype, data)
+    spoilt = data.force.copy()
+    spoilt[[3, 11, 25]] *= (3.0, 0.0, 5.0)
+    fit = design.calibrate(prototype, design.Measurements(data.pressure, data.length, spoilt))
+    assert fit.outliers >= 3 and clean.outliers <= 1
+    assert fit.rubber_stiffness_std <= 2 * clean.rubber_stiffness_std
+    assert fit.fibre_stiffness_std <= 2 * clean.fibre_stiffness_std
+    assert fit.rubber_stiffness == pytest.approx(clean.rubber_stiffness, rel=0.01)
+    assert fit.fibre_stiffness == pytest.approx(clean.fibre_stiffness, rel=0.02)
+
+
+def test_a_degenerate_fit_is_refused(prototype):
+    same = design.Measurements(np.full(5, 2 * BAR), np.full(5, 0.095), np.full(5, 1000.0))
+    with pytest.raises(design.FitError, match='singular'):
+        design.calibrate(prototype, same)           # one point cannot fix two products
+    pressure = np.array([1, 2, 3, 4]) * BAR
+    length = np.array([0.1, 0.098, 0.095, 0.09])
+    with pytest.raises(design.FitError, match='bound'):
+        design.calibrate(prototype, design.Measurements(pressure, length, np.full(4, 5e8)))
+    with pytest.raises(design.FitError, match='0 N'):
+        design.calibrate(prototype, design.Measurements(pressure, length, np.zeros(4)))
+
+
+def test_the_absolute_weighting_also_recovers_the_products(prototype):
+    truth = prototype.replace(rubber_youngs_modulus=1.6e6)
+    fit = design.calibrate(prototype, synthetic(truth, noise=0.002), weighting='absolute')
+    assert fit.weighting == 'absolute'
+    assert fit.rubber_stiffness == pytest.approx(1.6e6 * truth.wall_thickness, rel=0.02)
+    with pytest.raises(ValueError, match='weighting'):
+        design.calibrate(prototype, synthetic(truth), weighting='loud')
+
+
 def test_calibration_shrugs_off_an_outlier(prototype):
     truth = prototype.replace(rubber_youngs_modulus=1.6e6)
     data = synthetic(truth, noise=0.002)
@@ -142,6 +192,17 @@ def test_measurements_from_csv_with_length_or_contraction(tmp_path):
     ('pressure,length,force\n2e5,0.1,nan\n2e5,0.1,1\n1,1,1\n', 'not finite'),
     ('pressure,length,force\n2e5,0.1,1\n', 'need at least 3'),
     ('', 'empty file'),
+    ('pressure,length,force\n2e5,0.1,1\n-1e5,0.1,1\n2e5,0.1,1\n',
+     'row 3, column 1 (pressure): -1e5 is out of range'),
+    ('pressure,length,force\n2e5,0,1\n2e5,0.1,1\n2e5,0.1,1\n', 'row 2, column 2 (length)'),
+    ('pressure,contraction,force\n2e5,1.0,1\n2e5,0,1\n2e5,0,1\n',
+     'row 2, column 2 (contraction)'),
+    ('pressure,length,pressure,force\n2e5,0.1,2e5,1\n', "'pressure' appears 2 times"),
+    ('pressure,length,contraction,force\n2e5,0.1,0,1\n', 'both length'),
+    ('pressure,length,force\n1e300,0.1,1\n2e5,0.1,1\n2e5,0.1,1\n',
+     'row 2, column 1 (pressure): 1e300 is out of range'),
+    ('pressure,length,force\n2e5,0.1,1e300\n2e5,0.1,1\n2e5,0.1,1\n',
+     'row 2, column 3 (force)'),
 ])
 def test_malformed_csv_is_refused_with_row_and_column(tmp_path, text, fragment):
     with pytest.raises(ValueError, match=fragment.replace('(', r'\(').replace(')', r'\)')):
@@ -163,6 +224,23 @@ def test_mckibben_against_its_closed_form():
     assert mckibben_force(3e5, stop, 0.007, angle) == pytest.approx(0, abs=1e-9)
     with pytest.raises(ValueError, match='braid_angle'):
         mckibben_force(3e5, 0.1, 0.007, 0.0)
+
+
+def test_a_mckibben_muscle_of_the_same_inflated_radius(prototype):
+    # at 3 bar it pulls 1869 / 2204 / 2016 N at 0 / 5 / 10 %: the straight fibres' lead
+    # (3032 / 1860 / 1351 N) is gone from about 5 % contraction
+    result = design.characteristic(prototype, [3 * BAR], [0.0, 0.05, 0.1])
+    views = [design.mckibben_forces(3 * BAR, c, r, prototype.end_cap_radius,
+                                    math.radians(25.0))
+             for c, r in zip(result.contraction, result.max_radius[0])]
+    same_room = np.array([v[1] for v in views])
+    np.testing.assert_allclose(same_room, [1869.4, 2203.9, 2015.5], rtol=1e-4)
+    assert result.force[0, 0] > same_room[0] and np.all(result.force[0, 1:] < same_room[1:])
+    # the braid's radius at that contraction is the barrel's: threads of constant length
+    # (a unit thread: length cos(theta), radius ~ sin(theta), cos(theta) = 0.9 cos(theta0))
+    ratio = inflated_radius_ratio(0.1, math.radians(25.0))
+    assert ratio * math.sin(math.radians(25.0)) == pytest.approx(
+        math.sqrt(1.0 - (0.9 * math.cos(math.radians(25.0))) ** 2), rel=1e-12)
 
 
 def test_straight_fibres_pull_harder_than_a_mckibben_of_the_same_radius(prototype):
