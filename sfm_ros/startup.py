@@ -105,6 +105,9 @@ def _file_section(path: Path, node_name: str, namespace: str) -> dict:
         document = yaml.load(path.read_text(), Loader=RosYamlLoader)
     except OSError as error:
         raise StartupError(f'cannot read parameter file {path}: {error.strerror}') from None
+    except UnicodeDecodeError as error:
+        raise StartupError(f'cannot read parameter file {path}: not UTF-8 text '
+                           f'(byte {error.start})') from None
     except yaml.YAMLError as error:
         where = getattr(error, 'problem_mark', None)
         line = f' at line {where.line + 1}' if where is not None else ''

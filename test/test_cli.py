@@ -159,7 +159,7 @@ def test_bad_design_input_exits_2(capsys):
 
 
 def refused(capsys, code, *argv):
-    """Run the CLI, expect exit ``code``; its one line on stderr."""
+    """Run the CLI, expect exit ``code`` and one line on stderr (no library warning)."""
     try:
         result = main(list(argv))
     except SystemExit as exit:          # argparse's own refusals
@@ -169,7 +169,8 @@ def refused(capsys, code, *argv):
     # argparse's usage lines and a long command's progress ('sfm: 3/15') aside
     lines = [line for line in err.splitlines() if line and not line.startswith(
         ('usage:', ' ')) and not re.fullmatch(r'sfm: \d+/\d+', line)]
-    return lines[-1]
+    assert len(lines) == 1, err
+    return lines[0]
 
 
 @pytest.mark.parametrize('text, fragment', [

@@ -140,6 +140,7 @@ PROTOTYPE = CONFIG.read_text()
 BAD_START_UPS = {
     'missing file': (['--params-file', '/nowhere/muscle.yaml'], None, 'does not exist'),
     'a directory': (['--params-file', '{dir}'], None, 'is a directory'),
+    'unreadable': (['--params-file', '{binary}'], None, 'not UTF-8 text'),
     'malformed YAML': (['--params-file', '{file}'], ('ros__parameters:', '[ros__parameters'),
                        'not valid YAML'),
     'no argument': (['--params-file'], None, '--params-file needs an argument'),
@@ -164,6 +165,10 @@ def test_a_bad_start_up_is_one_fatal_line_and_exit_code_2(ros_context, tmp_path,
     for argument in arguments:
         if argument == '{dir}':
             argument = str(tmp_path)
+        elif argument == '{binary}':       # (as root, permissions do not stop a read)
+            argument = tmp_path / 'binary.yaml'
+            argument.write_bytes(b'\xff\xfe\x00muscle')
+            argument = str(argument)
         elif argument == '{file}':
             assert replace[0] in PROTOTYPE, replace
             argument = str(parameter_file(tmp_path, PROTOTYPE.replace(*replace, 1)))
