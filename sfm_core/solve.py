@@ -113,21 +113,21 @@ def _model_step(x, g, slope, fibre, sin_x, cos_x):
     return x + d
 
 
-def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
+def _first_root(c, length, by_force, level, lo, point, hi):
     """The first angle in [lo, hi] where the curve's pressure (or force) is ``level``.
 
-    ``point`` is the curve at lo. Returns ``(code, phi, pressure)``: the root and the
-    curve's pressure there (``_FOUND``); or, with ``_NONE``, where the curve stays
-    below the level: its peak (to rounding with ``exact_peak``), or the end it rises
-    to, or lo where it only falls.
+    ``point`` is the curve at lo. Returns ``(code, phi, pressure, pressure slope)``: the
+    root and the curve's pressure and its slope there (``_FOUND``); or, with ``_NONE``,
+    where the curve stays below the level: its peak, the end it rises to, or lo where it
+    only falls.
     """
     g = (point.force if by_force else point.pressure) - level
     slope = point.force_slope if by_force else point.pressure_slope
     start, end = lo, hi
     if g == 0.0:
-        return _FOUND, lo, point.pressure
+        return _FOUND, lo, point.pressure, point.pressure_slope
     if hi - lo <= _TOLERANCE * hi + _ANGLE_FLOOR:
-        return _NONE, lo, point.pressure         # an empty interval
+        return _NONE, lo, point.pressure, _NAN     # an empty interval
     # g = sign * (value - level) is < 0 at lo: the search wants its first rise through 0
     sign = 1.0 if g < 0.0 else -1.0
     g, slope = sign * g, sign * slope
@@ -146,7 +146,7 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
                 root = x - step
                 if not lo <= root <= hi:
                     root, step = x, 0.0
-                return _FOUND, root, x_pressure - x_pressure_slope * step
+                return _FOUND, root, x_pressure - x_pressure_slope * step, x_pressure_slope
             new = x - _halley(step, bend)
             if not lo < new < hi:
                 new = hi if not hi_known else 0.5 * (lo + hi)
@@ -170,7 +170,7 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
         else:
             g_new, slope_new = sign * (point.pressure - level), sign * point.pressure_slope
         if not (g_new == g_new and slope_new == slope_new):
-            return _FAILED, new, _NAN
+            return _FAILED, new, _NAN, _NAN
         spread = (new - x) * slope_new
         if spread != 0.0 and x > 0.0:
             bend = (slope_new - slope) / spread
@@ -180,36 +180,36 @@ def _first_root(c, length, by_force, level, lo, point, hi, exact_peak):
         if g >= 0.0:
             hi, hi_known, bracketed, dipping, far_side = x, True, True, False, False
             if g == 0.0:
-                return _FOUND, x, x_pressure
+                return _FOUND, x, x_pressure, x_pressure_slope
         elif far_side:
-            return _NONE, x, x_pressure          # the end is below the level too
+            return _NONE, x, x_pressure, _NAN     # the end is below the level too
         elif dipping:
             if slope > 0.0:
                 lo, lo_g, dipping = x, g, False  # past the dip: rising
             elif g <= lo_g:
                 lo, lo_g = x, g                  # still going down the dip
                 if x >= hi:
-                    return _NONE, start, x_pressure
+                    return _NONE, start, x_pressure, _NAN
             else:
                 hi, hi_known = x, True           # g rose and fell again in between
         elif slope > 0.0 or bracketed:
             lo, lo_g = x, g
             if x >= hi:
-                return _NONE, x, x_pressure      # rising up to the end, still below
+                return _NONE, x, x_pressure, _NAN  # rising up to the end, still below
         else:
             hi, hi_known = x, True               # past the peak, still below
         if bracketed:
             if hi - lo <= _TOLERANCE * x + _ANGLE_FLOOR:
-                return _FOUND, x, x_pressure
+                return _FOUND, x, x_pressure, x_pressure_slope
         elif hi_known and hi - lo <= (
-                _TOLERANCE if exact_peak or dipping else _PEAK_WIDTH) * hi + _ANGLE_FLOOR:
+                _TOLERANCE if dipping else _PEAK_WIDTH) * hi + _ANGLE_FLOOR:
             if sign > 0.0 or not by_force:
-                return _NONE, lo, x_pressure
+                return _NONE, lo, x_pressure, _NAN
             # the force's curve above the target with its lowest point above it: a
             # crossing can only come past its rise, where the force falls again
             x, g, slope = lo, lo_g, 1.0
             hi, hi_known, far_side = end, False, True
-    return _FAILED, x, _NAN
+    return _FAILED, x, _NAN, _NAN
 
 
 def _slack_end(c, length, with_force):
@@ -274,7 +274,7 @@ def forward_kernel(c: ModelConstants, pressure: float, length: float):
         return _record(c, pressure, length, _NAN, _SLACK)
     if start >= _HALF_PI:
         return _record(c, pressure, length, _NAN, _NO_EQUILIBRIUM)
-    code, phi, _ = _first_root(c, length, False, pressure, start, point, _HALF_PI, False)
+    code, phi, _, _ = _first_root(c, length, False, pressure, start, point, _HALF_PI)
     return _record(c, pressure, length, phi, (_OK, _NO_EQUILIBRIUM, _NOT_CONVERGED)[code])
 
 
@@ -293,15 +293,15 @@ def inverse_kernel(c: ModelConstants, force: float, length: float, max_pressure:
     slack_pressure = max(point.pressure, c.inflation_pressure)
     if start >= _HALF_PI or max_pressure <= slack_pressure:
         return _record(c, _NAN, length, _NAN, _UNREACHABLE)
-    # the physical branch ends where the curve's pressure reaches the bound, or at its
-    # peak, or at pi / 2
-    code, end, _ = _first_root(c, length, False, max_pressure, start, point, _HALF_PI, True)
+    code, phi, pressure, pressure_slope = _first_root(c, length, True, force, start, point,
+                                                      _HALF_PI)
     if code == _FAILED:
         return _record(c, _NAN, length, _NAN, _NOT_CONVERGED)
-    code, phi, pressure = _first_root(c, length, True, force, start, point, end, False)
-    if code == _FAILED:
-        return _record(c, _NAN, length, _NAN, _NOT_CONVERGED)
-    if code == _NONE or not slack_pressure < pressure <= max_pressure:
+    # the first crossing counts if it lies on the physical branch: where the curve's
+    # pressure still rises (before its peak), and within the bound; past either, every
+    # later crossing would be off the branch or above the bound too
+    if code == _NONE or not (pressure_slope > 0.0
+                             and slack_pressure < pressure <= max_pressure):
         return _record(c, _NAN, length, _NAN, _UNREACHABLE)
     return _record(c, pressure, length, phi, _OK)
 
@@ -318,12 +318,12 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float, phi: f
 # ------------------------------------------------------------------------------------
 
 def forward_loop(c, pressure, length, out, status):
-    """:func:`forward_kernel` over 1-d arrays, into ``out`` (11, n) and ``status`` (n)."""
+    """:func:`forward_kernel` over 1-d arrays, into ``out`` (11 arrays) and ``status``."""
     for i in range(pressure.size):
         # floats, not numpy scalars: the same arithmetic as a scalar solve's
         values, status[i] = forward_kernel(c, float(pressure[i]), float(length[i]))
         for k in range(11):
-            out[k, i] = values[k]
+            out[k][i] = values[k]
 
 
 def inverse_loop(c, force, length, max_pressure, out, status):
@@ -332,13 +332,13 @@ def inverse_loop(c, force, length, max_pressure, out, status):
         values, status[i] = inverse_kernel(c, float(force[i]), float(length[i]),
                                            float(max_pressure[i]))
         for k in range(11):
-            out[k, i] = values[k]
+            out[k][i] = values[k]
 
 
 def sensitivity_loop(c, pressure, length, phi, out):
-    """:func:`sensitivity_kernel` over 1-d arrays, into ``out`` (2, n)."""
+    """:func:`sensitivity_kernel` over 1-d arrays, into ``out`` (2 arrays)."""
     for i in range(pressure.size):
-        out[0, i], out[1, i] = sensitivity_kernel(c, float(pressure[i]), float(length[i]),
+        out[0][i], out[1][i] = sensitivity_kernel(c, float(pressure[i]), float(length[i]),
                                                   float(phi[i]))
 
 
@@ -348,7 +348,9 @@ def _run(loop_name, params, *inputs, rows=11, with_status=True):
     arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in inputs))
     shape = arrays[0].shape
     flat = [np.ascontiguousarray(a).ravel() for a in arrays]
-    out = np.empty((rows, flat[0].size))
+    # one array per field, not one block: freed arrays of up to 32 MB are reused by the
+    # allocator, where a larger block is mapped afresh, and its pages faulted in, each call
+    out = tuple(np.empty(flat[0].size) for _ in range(rows))
     loop = compiled.kernel(loop_name)
     if not with_status:
         loop(params.constants, *flat, out)

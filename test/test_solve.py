@@ -392,13 +392,14 @@ def first_pressure_by_scan(params, target, length, max_pressure):
 
 
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(m=muscles, force=st.floats(0, 1.0), contraction=st.floats(-0.02, 0.02),
+@given(m=muscles, force=st.floats(0, 0.999), contraction=st.floats(-0.02, 0.02),
        at_rest_length=st.booleans())
 def test_inverse_is_the_least_pressure_on_the_branch(prototype, m, force, contraction,
                                                      at_rest_length):
     params = build(prototype, m)
     length = params.initial_length * (1 - (0.0 if at_rest_length else contraction))
-    # a target within the forces the branch reaches: a share of its largest
+    # a target within the forces the branch reaches: a share of its largest (at the
+    # largest itself, a tangency, rounding decides whether it is reached)
     _, F, _ = curve_by_scan(params, length)
     target = force * max(np.nanmax(F), 0.0)
     max_pressure = 2e6
