@@ -151,19 +151,19 @@ class MuscleNode(Node):
             try:
                 return callback(*args)
             except Exception as error:     # any defect: the node must outlive it
-                if not self.context.ok():
-                    return None                # shutting down: publishing fails, as it may
-                self._fault = f'{callback.__name__} failed: {type(error).__name__}: {error}'
-                self.get_logger().error(f'{self._fault}\n{traceback.format_exc()}',
-                                        throttle_duration_sec=WARN_PERIOD)
-                if len(args) == 2:             # a service's (request, response)
-                    response = args[1]
-                    response.success, response.message = False, self._fault
-                    for name in ('pressure', 'force'):
-                        if hasattr(response, name):
-                            setattr(response, name, math.nan)
-                    return response
-                return None
+                reason = f'{callback.__name__} failed: {type(error).__name__}: {error}'
+                if self.context.ok():          # (shutting down, publishing fails, as it may)
+                    self._fault = reason
+                    self.get_logger().error(f'{reason}\n{traceback.format_exc()}',
+                                            throttle_duration_sec=WARN_PERIOD)
+                if len(args) != 2:
+                    return None
+                response = args[1]             # a service's (request, response)
+                response.success, response.message = False, reason
+                for name in ('pressure', 'force'):
+                    if hasattr(response, name):
+                        setattr(response, name, math.nan)
+                return response
         return guarded
 
     # -- parameters --------------------------------------------------------------------
