@@ -13,6 +13,7 @@ expected force of each pressure is computed beforehand with the same core call.
 """
 
 import argparse
+import math
 import os
 import signal
 import statistics
@@ -131,10 +132,14 @@ def main():
     count = int(args.seconds * args.rate)
     muscle = load_parameters()
     # distinct values, within what the muscle pulls with its fibres below their limit:
-    # 2-3 bar, and 100-1500 N at 5 % contraction (outside, the node rightly stays silent)
-    gauges = [2e5 + 1e5 * k / count for k in range(count)]
+    # 2-3 bar, and 100-1500 N at 5 % contraction (outside, the node rightly stays silent);
+    # the pressures in steps of 1e5 / 2^n Pa, exact through the node's gauge + ambient -
+    # ambient, so that each force matches the one computed here to the bit
+    step = 1e5 / 2 ** math.ceil(math.log2(count))
+    gauges = [2e5 + step * k for k in range(count)]
     targets = [100.0 + 1400.0 * k / count for k in range(count)]
     forces = [solve_force(muscle, p, LENGTH).force for p in gauges]
+    assert all((p + AMBIENT) - AMBIENT == p for p in gauges)
     commands = [solve_pressure(muscle, t, LENGTH).pressure + AMBIENT for t in targets]
 
     rclpy.init()
