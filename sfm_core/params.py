@@ -306,7 +306,7 @@ RosYamlLoader.add_implicit_resolver(
 
 
 def load_parameters(path: str | Path | None = None) -> MuscleParameters:
-    """Load parameters from a ROS 2 parameter file (``muscle_node: ros__parameters:``).
+    """Load parameters from a ROS 2 parameter file (``/**/muscle_node: ros__parameters:``).
 
     A plain mapping of the schema's names is accepted too. Keys that are not model
     parameters (the node's own settings, such as ``pressure_reference``) are ignored.
