@@ -1,0 +1,364 @@
+"""The antagonistic joint: a flexor and an extensor muscle on one pulley.
+
+A muscle only pulls, so a joint is driven by a pair on a pulley (or lever) of radius r.
+At the joint angle theta [rad] (positive in flexion) the muscles' lengths are
+
+    l1 = L1 - r theta   (flexor),    l2 = L2 + r theta   (extensor),
+
+and the joint feels the torque and the stiffness
+
+    tau = r (F1 - F2)                 [N m], positive in flexion,
+    K = -dtau/dtheta = r^2 (k1 + k2)  [N m/rad], k_i = dF_i/dl_i at constant pressure.
+
+Co-contraction (both pressures up) raises K at the same tau: that is what the inverse
+solves use. A muscle that cannot pull at its length and pressure (slack, or below its
+threshold pressure) goes slack: it adds neither force nor stiffness.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+from .equilibrium import curve_point, fibre_strain, shape_functions
+from .params import MuscleParameters
+from .results import Equilibrium, Status
+from .solve import solve_force, solve_pressure, stiffness
+
+#: Iterations of the co-contraction search before it gives up (NOT_CONVERGED).
+MAX_ITERATIONS = 100
+#: Intervals the co-contraction range is sampled in: the stiffness need not rise
+#: monotonically along it.
+_SAMPLES = 16
+_TOLERANCE = 1e-12
+
+
+@dataclasses.dataclass(frozen=True)
+class JointParameters:
+    """An antagonistic pair on a pulley; SI units, validated on construction.
+
+    Parameters
+    ----------
+    pulley_radius : float [m]
+        r, the lever arm of both muscles.
+    flexor, extensor : MuscleParameters
+        The two muscles.
+    flexor_length, extensor_length : float [m]
+        L1, L2: their lengths at angle 0.
+    min_angle, max_angle : float [rad]
+        The joint's range; both muscles keep a positive length over it.
+    max_pressure : float [Pa]
+        The highest gauge pressure the supply gives either muscle.
+
+    Raises
+    ------
+    ValueError
+        For a value that is not finite and positive where it must be, an empty angle
+        range, or a range over which a muscle's length would reach 0.
+    """
+
+    pulley_radius: float
+    flexor: MuscleParameters
+    extensor: MuscleParameters
+    flexor_length: float
+    extensor_length: float
+    min_angle: float
+    max_angle: float
+    max_pressure: float
+
+    def __post_init__(self) -> None:
+        for name in ('pulley_radius', 'flexor_length', 'extensor_length', 'max_pressure'):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f'{name} = {value!r}: expected a finite number > 0')
+        for name in ('flexor', 'extensor'):
+            if not isinstance(getattr(self, name), MuscleParameters):
+                raise ValueError(f'{name}: expected MuscleParameters')
+        if not (math.isfinite(self.min_angle) and math.isfinite(self.max_angle)
+                and self.min_angle < self.max_angle):
+            raise ValueError(f'angle range [{self.min_angle!r}, {self.max_angle!r}] rad: '
+                             'expected finite min_angle < max_angle')
+        for angle in (self.min_angle, self.max_angle):
+            lengths = self.lengths(angle)
+            if min(lengths) <= 0.0:
+                raise ValueError(f'at {angle} rad the muscles would be {lengths[0]:g} and '
+                                 f'{lengths[1]:g} m long: expected both > 0')
+
+    def lengths(self, angle: float) -> tuple[float, float]:
+        """``(l1, l2)``, the flexor's and the extensor's lengths at ``angle`` [m]."""
+        return (self.flexor_length - self.pulley_radius * angle,
+                self.extensor_length + self.pulley_radius * angle)
+
+
+class JointState(NamedTuple):
+    """The joint at an angle and two pressures, and what a solve aimed at.
+
+    Attributes
+    ----------
+    angle : float [rad]
+    torque : float [N m]
+        tau = r (F1 - F2), positive in flexion.
+    stiffness : float [N m/rad]
+        K = r^2 (k1 + k2).
+    flexor_pressure, extensor_pressure : float [Pa]
+        Gauge pressures (NaN where a solve found none).
+    flexor, extensor : Equilibrium
+        Each muscle's equilibrium.
+    reachable_torque, reachable_stiffness : float [N m], [N m/rad]
+        For an inverse solve, the reachable target nearest the one asked for (the target
+        itself where it is reachable).
+    status : Status
+        OK, or the first muscle status that makes the joint's state unusable
+        (INVALID_INPUT, NO_EQUILIBRIUM, FIBRE_LIMIT, ...), STRAIN_LIMIT, or, for an
+        inverse solve, UNREACHABLE.
+    """
+
+    angle: float
+    torque: float
+    stiffness: float
+    flexor_pressure: float
+    extensor_pressure: float
+    flexor: Equilibrium
+    extensor: Equilibrium
+    reachable_torque: float
+    reachable_stiffness: float
+    status: Status
+
+
+class _Muscle(NamedTuple):
+    force: float           # the pull it adds [N]: 0 where it goes slack
+    stiffness: float       # dF/dl it adds [N/m]
+    record: Equilibrium
+
+
+def _pull(params: MuscleParameters, record: Equilibrium) -> _Muscle:
+    if record.status.pulls:
+        return _Muscle(record.force, stiffness(params, record).force_per_length, record)
+    return _Muscle(0.0, 0.0, record)
+
+
+def _muscle_at_force(params: MuscleParameters, force: float, length: float, bound: float):
+    """The muscle pulling ``force`` [N] at ``length`` with the least pressure: 0 for 0 N."""
+    if force <= 0.0:
+        return 0.0, _pull(params, solve_force(params, 0.0, length))
+    record = solve_pressure(params, force, length, bound)
+    return record.pressure, _pull(params, record)
+
+
+def _state(joint, angle, p1, p2, m1, m2, target=None) -> JointState:
+    r = joint.pulley_radius
+    status = Status.OK
+    for muscle in (m1, m2):
+        code = muscle.record.status
+        if not (code.pulls or code in (Status.SLACK, Status.NO_PULL)):
+            status = code
+            break
+        if code is Status.STRAIN_LIMIT:
+            status = code
+    torque, stiff = r * (m1.force - m2.force), r * r * (m1.stiffness + m2.stiffness)
+    reachable = target if target is not None else (torque, stiff)
+    return JointState(angle, torque, stiff, p1, p2, m1.record, m2.record, *reachable, status)
+
+
+def joint_forward(joint: JointParameters, angle: float, flexor_pressure: float,
+                  extensor_pressure: float) -> JointState:
+    """Torque and stiffness at an angle [rad] and two gauge pressures [Pa]."""
+    l1, l2 = joint.lengths(angle)
+    m1 = _pull(joint.flexor, solve_force(joint.flexor, flexor_pressure, l1))
+    m2 = _pull(joint.extensor, solve_force(joint.extensor, extensor_pressure, l2))
+    state = _state(joint, angle, flexor_pressure, extensor_pressure, m1, m2)
+    if not (math.isfinite(angle) and joint.min_angle <= angle <= joint.max_angle):
+        return state._replace(status=Status.INVALID_INPUT)
+    return state
+
+
+def joint_inverse(joint: JointParameters, angle: float, torque: float,
+                  stiffness_target: float) -> JointState:
+    """The two pressures that give ``torque`` [N m] and ``stiffness_target`` [N m/rad].
+
+    Along the co-contraction of the torque (the flexor's pull F1, the extensor's
+    F1 - tau / r, each muscle's pressure by its inverse solve) the stiffness need not
+    rise all the way (a muscle contracted far stiffens less as its pressure grows): the
+    range is sampled, and the least co-contraction that gives the target is found in
+    the first sampled interval that brackets it, by a bracketed secant iteration.
+    Where the target is outside what pressures in [0, max_pressure] give, the state is
+    UNREACHABLE with NaN pressures and the nearest reachable (torque, stiffness).
+    """
+    if not all(math.isfinite(v) for v in (angle, torque, stiffness_target)) or not (
+            joint.min_angle <= angle <= joint.max_angle):
+        return _unusable(joint, angle, Status.INVALID_INPUT)
+    span = _torque_span(joint, angle)
+    if span is None:
+        return _unusable(joint, angle, Status.UNREACHABLE)
+    low_torque, high_torque = span
+    reachable_torque = min(max(torque, low_torque), high_torque)
+    least, most = _co_contraction_range(joint, angle, reachable_torque)
+    samples = [least] + [_at_flexor_force(joint, angle, reachable_torque,
+                                          least[0] + (most[0] - least[0]) * k / _SAMPLES)
+                         for k in range(1, _SAMPLES)] + [most]
+    stiffnesses = [sample[3].stiffness for sample in samples]
+    reachable_stiffness = min(max(stiffness_target, min(stiffnesses)), max(stiffnesses))
+    # (a target on the region's edge is reached to rounding: the edge is computed)
+    if not (_close(reachable_torque, torque, high_torque - low_torque)
+            and _close(reachable_stiffness, stiffness_target, max(stiffnesses))):
+        return _unreachable(joint, angle, reachable_torque, reachable_stiffness)
+    nearest = min((sample[3] for sample in samples),
+                  key=lambda state: abs(state.stiffness - stiffness_target))
+    for left, right in zip(samples, samples[1:]):
+        below = left[3].stiffness - stiffness_target, right[3].stiffness - stiffness_target
+        if below[0] * below[1] <= 0.0:
+            state = _co_contraction_search(joint, angle, torque, stiffness_target,
+                                           (left, right))
+            if state.status is not Status.UNREACHABLE:
+                return state
+            # the target fell in a jump where a muscle starts to pull: a wider
+            # co-contraction may still reach it
+            nearest = min((nearest, state),
+                          key=lambda s: abs(s.reachable_stiffness - stiffness_target))
+    if nearest.status is not Status.UNREACHABLE and _close(
+            nearest.stiffness, stiffness_target, stiffness_target):
+        return nearest        # the target is a sample, to rounding
+    return _unreachable(joint, angle, torque, nearest.reachable_stiffness)
+
+
+def _close(value, target, scale) -> bool:
+    return abs(value - target) <= 1e-9 * abs(scale)
+
+
+def _unreachable(joint, angle, torque, stiff) -> JointState:
+    state = _unusable(joint, angle, Status.UNREACHABLE)
+    return state._replace(reachable_torque=torque, reachable_stiffness=stiff)
+
+
+def least_co_contraction(joint: JointParameters, angle: float, torque: float,
+                         min_pressure: float = 0.0) -> JointState:
+    """The torque with the least co-contraction: the antagonist at ``min_pressure``.
+
+    The muscle that pulls against the torque gets ``min_pressure`` [Pa] (its pull there,
+    0 where it cannot pull), the other the least pressure that makes up the torque.
+    UNREACHABLE, with the nearest reachable torque, where that would need more than
+    ``max_pressure``.
+    """
+    if not (all(math.isfinite(v) for v in (angle, torque, min_pressure))
+            and joint.min_angle <= angle <= joint.max_angle
+            and 0.0 <= min_pressure <= joint.max_pressure):
+        return _unusable(joint, angle, Status.INVALID_INPUT)
+    l1, l2 = joint.lengths(angle)
+    r = joint.pulley_radius
+    flexing = torque >= 0.0
+    agonist, antagonist = ((joint.flexor, joint.extensor) if flexing
+                           else (joint.extensor, joint.flexor))
+    l_agonist, l_antagonist = (l1, l2) if flexing else (l2, l1)
+    against = _pull(antagonist, solve_force(antagonist, min_pressure, l_antagonist))
+    needed = against.force + abs(torque) / r
+    pressure, pulling = _muscle_at_force(agonist, needed, l_agonist, joint.max_pressure)
+    if not math.isfinite(pressure):
+        strongest = _pull(agonist, solve_force(agonist, joint.max_pressure, l_agonist))
+        nearest = math.copysign(r * max(strongest.force - against.force, 0.0), torque)
+        state = _unusable(joint, angle, Status.UNREACHABLE)
+        return state._replace(reachable_torque=nearest)
+    if flexing:
+        return _state(joint, angle, pressure, min_pressure, pulling, against)
+    return _state(joint, angle, min_pressure, pressure, against, pulling)
+
+
+def _unusable(joint, angle, status) -> JointState:
+    nan = math.nan
+    record = solve_force(joint.flexor, nan, nan)          # an INVALID_INPUT record
+    return JointState(angle, nan, nan, nan, nan, record, record, nan, nan, status)
+
+
+def _strongest_pressure(params: MuscleParameters, length: float, bound: float) -> float:
+    """The highest pressure up to ``bound`` [Pa] at which the fibres stay in their limit.
+
+    Their strain l phi / (l0 sin phi) - 1 rises with phi, and phi with the pressure on
+    the physical branch: the limit is one angle (Newton on the convex b = phi / sin phi
+    from the left), whose pressure is the equilibrium curve's there.
+    """
+    if solve_force(params, bound, length).status is not Status.FIBRE_LIMIT:
+        return bound
+    c = params.constants
+    phi = 0.0 if length >= c.initial_length else math.sqrt(
+        6.0 * (1.0 - length / c.initial_length))
+    for _ in range(MAX_ITERATIONS):
+        a, _, b_minus_1, _, _, _, _ = shape_functions(max(phi, 1e-9))
+        step = ((fibre_strain(c, length, b_minus_1) - c.max_fibre_strain)
+                / (length / c.initial_length * a))
+        phi = min(phi - step, 0.5 * math.pi)
+        if abs(step) <= _TOLERANCE * phi:
+            break
+    # a hair below the limit, so that the record there is not FIBRE_LIMIT by rounding
+    return min(bound, curve_point(c, length, phi, False).pressure * (1.0 - 1e-12))
+
+
+def _strongest(joint, angle):
+    """Each muscle's pull at the highest usable pressure, or None where one has none."""
+    l1, l2 = joint.lengths(angle)
+    bound = joint.max_pressure
+    m1 = _pull(joint.flexor, solve_force(
+        joint.flexor, _strongest_pressure(joint.flexor, l1, bound), l1))
+    m2 = _pull(joint.extensor, solve_force(
+        joint.extensor, _strongest_pressure(joint.extensor, l2, bound), l2))
+    if not (m1.record.status.has_equilibrium and m2.record.status.has_equilibrium):
+        return None
+    return m1.force, m2.force
+
+
+def _torque_span(joint, angle):
+    """``(lowest, highest)`` torque pressures in [0, bound] give at ``angle`` [N m]."""
+    strongest = _strongest(joint, angle)
+    if strongest is None:
+        return None
+    return -joint.pulley_radius * strongest[1], joint.pulley_radius * strongest[0]
+
+
+def _at_flexor_force(joint, angle, torque, pull):
+    """``(pull, p1, p2, state)`` with the flexor pulling ``pull`` [N] for ``torque``."""
+    l1, l2 = joint.lengths(angle)
+    p1, m1 = _muscle_at_force(joint.flexor, pull, l1, joint.max_pressure)
+    p2, m2 = _muscle_at_force(joint.extensor, pull - torque / joint.pulley_radius, l2,
+                              joint.max_pressure)
+    return pull, p1, p2, _state(joint, angle, p1, p2, m1, m2)
+
+
+def _co_contraction_range(joint, angle, torque):
+    """The least and the most co-contraction that give ``torque`` (two such tuples)."""
+    strong_flexor, strong_extensor = _strongest(joint, angle)
+    r = joint.pulley_radius
+    least = max(0.0, torque / r)
+    most = min(strong_flexor, strong_extensor + torque / r)
+    # the bound's own pulls, exactly: an inverse solve at them could round past it
+    return (_at_flexor_force(joint, angle, torque, least),
+            _at_flexor_force(joint, angle, torque, max(least, most * (1.0 - 1e-12))))
+
+
+def _co_contraction_search(joint, angle, torque, target, ends):
+    """The flexor pull between ``ends`` whose stiffness is ``target`` (Illinois).
+
+    The stiffness jumps where the antagonist starts to pull (slack at 0 N, its
+    threshold stiffness just above): a target in that gap is unreachable, and the
+    nearer side of the gap is the nearest reachable one.
+    """
+    (a, *_, state_a), (b, *_, state_b) = ends
+    fa, fb = state_a.stiffness - target, state_b.stiffness - target
+    for state, value in ((state_a, fa), (state_b, fb)):
+        if _close(value, 0.0, target):
+            return state
+    state = state_b
+    for _ in range(MAX_ITERATIONS):
+        x = b - fb * (b - a) / (fb - fa)
+        if not (a < x < b or b < x < a):
+            x = 0.5 * (a + b)
+        _, _, _, state = _at_flexor_force(joint, angle, torque, x)
+        fx = state.stiffness - target
+        if _close(fx, 0.0, target):
+            return state
+        if abs(b - a) <= _TOLERANCE * abs(x):
+            return _unreachable(joint, angle, torque, state.stiffness)
+        if (fx > 0.0) == (fb > 0.0):
+            fa *= 0.5                 # Illinois: the stale end's weight halves
+        else:
+            a, fa = b, fb
+        b, fb = x, fx
+    return state._replace(status=Status.NOT_CONVERGED)

@@ -1,0 +1,108 @@
+"""The antagonistic joint against its single-muscle solves, finite differences, round trips."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sfm_core import Status, solve_force, stiffness
+from sfm_core.joint import (JointParameters, joint_forward, joint_inverse,
+                            least_co_contraction)
+
+BAR = 1e5
+RANGE = math.radians(30.0)
+
+
+@pytest.fixture(scope='module')
+def joint(prototype):
+    """Two prototype muscles on a 20 mm pulley, at 10 % contraction at angle 0."""
+    return JointParameters(0.02, prototype, prototype, 0.09, 0.09, -RANGE, RANGE, 4 * BAR)
+
+
+def test_torque_and_stiffness_are_the_two_muscles(joint, prototype):
+    for angle, p1, p2 in [(0.0, 3 * BAR, 2 * BAR), (0.3, 2 * BAR, 2.5 * BAR),
+                          (-0.4, 1.5 * BAR, 3.5 * BAR)]:
+        state = joint_forward(joint, angle, p1, p2)
+        l1, l2 = 0.09 - 0.02 * angle, 0.09 + 0.02 * angle
+        f1, f2 = solve_force(prototype, p1, l1), solve_force(prototype, p2, l2)
+        k1, k2 = (stiffness(prototype, f).force_per_length for f in (f1, f2))
+        assert state.status.pulls or state.status is Status.OK
+        assert state.torque == pytest.approx(0.02 * (f1.force - f2.force), rel=1e-12)
+        assert state.stiffness == pytest.approx(0.02 ** 2 * (k1 + k2), rel=1e-12)
+
+
+@pytest.mark.parametrize('angle', [-0.4, 0.0, 0.1, 0.45])
+def test_stiffness_is_minus_the_torques_slope(joint, angle):
+    h = 1e-6
+    state = joint_forward(joint, angle, 3 * BAR, 2 * BAR)
+    slope = (joint_forward(joint, angle + h, 3 * BAR, 2 * BAR).torque
+             - joint_forward(joint, angle - h, 3 * BAR, 2 * BAR).torque) / (2 * h)
+    assert state.stiffness == pytest.approx(-slope, rel=1e-6)
+
+
+def test_a_slack_muscle_adds_nothing(joint, prototype):
+    state = joint_forward(joint, 0.0, 3 * BAR, 0.0)
+    assert state.extensor.status is Status.SLACK
+    f1 = solve_force(prototype, 3 * BAR, 0.09)
+    assert state.torque == pytest.approx(0.02 * f1.force, rel=1e-12)
+
+
+@pytest.mark.parametrize('angle', [-0.45, -0.1, 0.0, 0.2, 0.5])
+def test_inverse_then_forward_round_trips_over_the_reachable_region(joint, angle):
+    rng = np.random.default_rng(int(1000 * angle) % 97)
+    for p1, p2 in rng.uniform(0.5 * BAR, 3.9 * BAR, (6, 2)):
+        target = joint_forward(joint, angle, p1, p2)
+        if not target.status.pulls:
+            continue
+        state = joint_inverse(joint, angle, target.torque, target.stiffness)
+        assert state.status.pulls, state.status
+        assert 0.0 <= state.flexor_pressure <= joint.max_pressure
+        assert 0.0 <= state.extensor_pressure <= joint.max_pressure
+        forward = joint_forward(joint, angle, state.flexor_pressure, state.extensor_pressure)
+        assert forward.torque == pytest.approx(target.torque, rel=1e-9, abs=1e-9)
+        assert forward.stiffness == pytest.approx(target.stiffness, rel=1e-9)
+        # the least co-contraction that does it: no more than the pressures that made
+        # the target (the stiffness need not rise with co-contraction, so a lesser pair
+        # may give the same torque and stiffness; a slack muscle's pressure is any below
+        # its threshold, and the solve gives it 0)
+        assert state.flexor_pressure <= p1 * (1 + 1e-6)
+        assert state.extensor_pressure <= p2 * (1 + 1e-6)
+
+
+def test_co_contraction_raises_the_stiffness_at_the_same_torque(joint):
+    least = least_co_contraction(joint, 0.1, 8.0, 0.0)
+    more = least_co_contraction(joint, 0.1, 8.0, 2 * BAR)
+    assert least.torque == pytest.approx(8.0, rel=1e-9)
+    assert more.torque == pytest.approx(8.0, rel=1e-9)
+    assert more.stiffness > least.stiffness
+    assert more.extensor_pressure == 2 * BAR and least.extensor_pressure == 0.0
+    assert more.flexor_pressure > least.flexor_pressure
+
+
+def test_targets_outside_the_reachable_region_give_the_nearest_reachable(joint):
+    for torque, stiff in [(8.0, 1e6), (8.0, 0.0), (1e4, 50.0), (-1e4, 50.0)]:
+        state = joint_inverse(joint, 0.1, torque, stiff)
+        assert state.status is Status.UNREACHABLE
+        assert math.isnan(state.flexor_pressure) and math.isnan(state.extensor_pressure)
+        nearest = joint_inverse(joint, 0.1, state.reachable_torque, state.reachable_stiffness)
+        assert nearest.status.pulls, (torque, stiff, nearest)
+        assert nearest.torque == pytest.approx(state.reachable_torque, rel=1e-9, abs=1e-9)
+        assert nearest.stiffness == pytest.approx(state.reachable_stiffness, rel=1e-9)
+    state = least_co_contraction(joint, 0.1, 1e4, 0.0)
+    assert state.status is Status.UNREACHABLE and 0 < state.reachable_torque < 1e4
+
+
+def test_bad_inputs(joint, prototype):
+    assert joint_forward(joint, 2.0, BAR, BAR).status is Status.INVALID_INPUT
+    assert joint_inverse(joint, math.nan, 1.0, 50.0).status is Status.INVALID_INPUT
+    assert least_co_contraction(joint, 0.0, 1.0, -1.0).status is Status.INVALID_INPUT
+    for changes, fragment in [({'pulley_radius': 0.0}, 'pulley_radius'),
+                              ({'min_angle': 1.0, 'max_angle': 0.5}, 'angle range'),
+                              ({'pulley_radius': 0.5}, 'long'),
+                              ({'flexor': 'prototype'}, 'flexor')]:
+        values = dict(pulley_radius=0.02, flexor=prototype, extensor=prototype,
+                      flexor_length=0.09, extensor_length=0.09, min_angle=-RANGE,
+                      max_angle=RANGE, max_pressure=4 * BAR)
+        values.update(changes)
+        with pytest.raises(ValueError, match=fragment):
+            JointParameters(**values)
