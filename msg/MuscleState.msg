@@ -25,5 +25,6 @@ float64 curvature_radius    # radius R of the wall's arc [m]
 float64 max_radius          # radius of the widest section [m]
 float64 max_strain          # hoop strain of the rubber there [1] (4.5 = 450 %)
 float64 fibre_strain        # strain of the fibres T / (Ef Af) [1] (0.02 = 2 %)
+float64 volume              # the chamber's volume [m^3]
 uint8 status                # one of the codes above
 string status_label         # its name: ok, slack, no_pull, ...

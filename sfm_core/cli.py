@@ -42,7 +42,8 @@ logger = logging.getLogger('sfm')
 FIELD_UNITS = {
     'force': 'N', 'pressure': 'Pa', 'length': 'm', 'contraction': '1', 'phi': 'rad',
     'curvature_radius': 'm', 'fibre_length': 'm', 'fibre_tension': 'N',
-    'max_radius': 'm', 'max_strain': '1', 'fibre_strain': '1', 'status': '',
+    'max_radius': 'm', 'max_strain': '1', 'fibre_strain': '1', 'volume': 'm^3',
+    'status': '',
 }
 
 

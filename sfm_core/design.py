@@ -571,3 +571,24 @@ def calibrate(params: MuscleParameters, data: Measurements,
                float(covariance[0, 1] / (std_log[0] * std_log[1])), residuals,
                float(np.sqrt(np.mean(residuals ** 2))), int(data.force.size),
                int(np.sum(~kept)), weighting)
+
+
+# -- air ----------------------------------------------------------------------------------
+
+#: Normal pressure of free air [Pa], the reference of normal litres.
+NORMAL_PRESSURE = 101325.0
+
+
+def stroke_air(start: Equilibrium, end: Equilibrium,
+               ambient_pressure: float = NORMAL_PRESSURE) -> float:
+    """Free air a stroke from ``start`` to ``end`` takes from the supply [normal litres].
+
+    At constant temperature the air in the chamber is (p + p_a) V / p_n normal cubic
+    metres (p gauge [Pa], p_a the ambient pressure, p_n normal pressure): the stroke
+    takes the difference (negative: it lets air out). NaN where either state has no
+    volume.
+    """
+    def air(state):
+        return (state.pressure + ambient_pressure) * state.volume / NORMAL_PRESSURE
+
+    return float(1000.0 * (air(end) - air(start)))

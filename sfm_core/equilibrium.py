@@ -133,18 +133,34 @@ class State(NamedTuple):
     max_radius: float         # r_max = r0 + R (1 - cos phi) [m]
     max_strain: float         # (r_max - ri) / ri            [1]
     fibre_strain: float       # T / (Ef Af)                  [1]
+    volume: float             # the chamber's volume         [m^3]
 
 
 def state(c: ModelConstants, pressure: float, length: float, phi: float) -> State:
-    """The :class:`State` at an equilibrium angle 0 < phi <= pi / 2."""
-    _, _, b_minus_1, _, _, sin_phi, cos_phi = shape_functions(phi)
+    """The :class:`State` at an equilibrium angle 0 < phi <= pi / 2.
+
+    The volume is the solid of revolution of the wall's arc between the caps:
+    V = pi (r0^2 l + r0 l^2 d / 2 + l^3 h / 4), the integral of pi r(z)^2 over the
+    length with r = r0 + R (cos psi - cos phi), z = R sin psi, and
+    h = (sin phi - phi cos phi - sin^3 phi / 3) / sin^3 phi = (d' - 2/3) / 2.
+    """
+    _, d, b_minus_1, _, d_slope, sin_phi, cos_phi = shape_functions(phi)
     strain = fibre_strain(c, length, b_minus_1)
     tension = c.fibre_stiffness * strain
     # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
     max_radius = c.end_cap_radius + 0.5 * length * sin_phi / (1.0 + cos_phi)
     force = c.fibre_count * tension - pressure * math.pi * max_radius * max_radius
+    if phi < SMALL_ANGLE:         # d' - 2/3 cancels at small phi: h's own series
+        x = phi * phi
+        h = x * (2 / 15 + x * (2 / 63 + x * (4 / 675 + x * (2 / 2079 + x * (
+            2764 / 19348875 + x * 4 / 200475)))))
+    else:
+        h = 0.5 * d_slope - 1.0 / 3.0
+    r0 = c.end_cap_radius
+    volume = math.pi * length * (r0 * r0 + length * (0.5 * r0 * d + 0.25 * length * h))
     return State(0.5 * length / sin_phi, length * (1.0 + b_minus_1), tension, force,
-                 max_radius, (max_radius - c.chamber_radius) / c.chamber_radius, strain)
+                 max_radius, (max_radius - c.chamber_radius) / c.chamber_radius, strain,
+                 volume)
 
 
 def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: float):

@@ -110,6 +110,9 @@ class Equilibrium(NamedTuple):
         Hoop strain there, (max_radius - ri) / ri.
     fibre_strain : numeric [1]
         Strain of the fibres, T / (Ef Af) = lf / l0 - 1 (eq. 6).
+    volume : numeric [m^3]
+        The chamber's volume, the solid of revolution of the wall's arc between the caps
+        (for the air a valve must move).
     status : Status or ndarray of int
         See :class:`Status`.
     """
@@ -125,6 +128,7 @@ class Equilibrium(NamedTuple):
     max_radius: Any
     max_strain: Any
     fibre_strain: Any
+    volume: Any
     status: Any
 
     def to_dict(self) -> dict[str, Any]:

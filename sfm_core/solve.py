@@ -246,11 +246,11 @@ def _record(c, pressure, length, phi, status):
                 status = _STRAIN_LIMIT
             return (s.force, pressure, length, contraction, phi, s.curvature_radius,
                     s.fibre_length, s.fibre_tension, s.max_radius, s.max_strain,
-                    s.fibre_strain), status
+                    s.fibre_strain, s.volume), status
     elif status == _OK:
         status = _SLACK                # phi = 0: the barrel has not opened
     return (_NAN, pressure, length, contraction, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
-            _NAN), status
+            _NAN, _NAN), status
 
 
 def _precheck(c, length):
@@ -318,11 +318,11 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float, phi: f
 # ------------------------------------------------------------------------------------
 
 def forward_loop(c, pressure, length, out, status):
-    """:func:`forward_kernel` over 1-d arrays, into ``out`` (11 arrays) and ``status``."""
+    """:func:`forward_kernel` over 1-d arrays, into ``out`` (12 arrays) and ``status``."""
     for i in range(pressure.size):
         # floats, not numpy scalars: the same arithmetic as a scalar solve's
         values, status[i] = forward_kernel(c, float(pressure[i]), float(length[i]))
-        for k in range(11):
+        for k in range(12):
             out[k][i] = values[k]
 
 
@@ -331,7 +331,7 @@ def inverse_loop(c, force, length, max_pressure, out, status):
     for i in range(force.size):
         values, status[i] = inverse_kernel(c, float(force[i]), float(length[i]),
                                            float(max_pressure[i]))
-        for k in range(11):
+        for k in range(12):
             out[k][i] = values[k]
 
 
@@ -342,7 +342,7 @@ def sensitivity_loop(c, pressure, length, phi, out):
                                                   float(phi[i]))
 
 
-def _run(loop_name, params, *inputs, rows=11, with_status=True):
+def _run(loop_name, params, *inputs, rows=12, with_status=True):
     """Run a loop of the (compiled, where possible) kernel over broadcast inputs."""
     from . import compiled
     arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in inputs))

@@ -73,7 +73,7 @@ def state_message(record: Equilibrium, stamp: Time, frame_id: str = '') -> Muscl
     message.header.frame_id = frame_id
     for name in ('pressure', 'length', 'contraction', 'force', 'fibre_tension',
                  'fibre_length', 'phi', 'curvature_radius', 'max_radius', 'max_strain',
-                 'fibre_strain'):
+                 'fibre_strain', 'volume'):
         setattr(message, name, float(getattr(record, name)))
     status = Status(int(record.status))
     message.status = int(status)
@@ -84,7 +84,7 @@ def state_message(record: Equilibrium, stamp: Time, frame_id: str = '') -> Muscl
 def invalid_record(pressure: float, length: float) -> Equilibrium:
     """The result record of inputs the model cannot use (status INVALID_INPUT)."""
     nan = math.nan
-    return Equilibrium(nan, pressure, length, nan, nan, nan, nan, nan, nan, nan, nan,
+    return Equilibrium(nan, pressure, length, nan, nan, nan, nan, nan, nan, nan, nan, nan,
                        Status.INVALID_INPUT)
 
 

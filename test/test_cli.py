@@ -12,7 +12,7 @@ from sfm_core.cli import main
 
 FIELDS = ['force', 'pressure', 'length', 'contraction', 'phi', 'curvature_radius',
           'fibre_length', 'fibre_tension', 'max_radius', 'max_strain', 'fibre_strain',
-          'status']
+          'volume', 'status']
 
 
 def run_json(capsys, *argv):

@@ -114,7 +114,7 @@ def test_the_compiled_and_the_interpreted_kernel_agree():
                              ('inverse_loop', (force, length, bound))):
             outputs = []
             for loop in (getattr(solve, name), compiled.kernel(name)):
-                out, status = np.empty((11, p.size)), np.empty(p.size, dtype=np.int8)
+                out, status = np.empty((12, p.size)), np.empty(p.size, dtype=np.int8)
                 loop(muscle.constants, *inputs, out, status)
                 outputs.append((out, status))
             (plain, plain_status), (jit, jit_status) = outputs

@@ -476,3 +476,32 @@ def test_past_a_half_circle_there_is_no_equilibrium(prototype):
     assert record.status is Status.NO_EQUILIBRIUM and math.isnan(record.phi)
     inside = solve_force(loose, 2 * BAR, 0.07)
     assert inside.status.has_equilibrium and inside.phi <= math.pi / 2
+
+
+@pytest.mark.parametrize('pressure, length', [(3 * BAR, 0.095), (1 * BAR, 0.1),
+                                              (0.2 * BAR, 0.1), (6 * BAR, 0.07)])
+def test_the_volume_is_the_solid_of_revolution_of_the_wall(prototype, pressure, length):
+    from scipy.integrate import quad
+    record = solve_force(prototype.replace(max_fibre_strain=0.5), pressure, length)
+    assert record.status.has_equilibrium
+    R, phi, r0 = record.curvature_radius, record.phi, prototype.end_cap_radius
+
+    def area(z):
+        return math.pi * (r0 + math.sqrt(R * R - z * z) - R * math.cos(phi)) ** 2
+
+    exact, _ = quad(area, -length / 2, length / 2, epsabs=0, epsrel=1e-13)
+    assert record.volume == pytest.approx(exact, rel=1e-10)
+    # and a straight tube's, to the limit
+    tube = solve_force(prototype, prototype.inflation_pressure * (1 + 1e-9), 0.1)
+    assert tube.volume == pytest.approx(math.pi * r0 ** 2 * 0.1, rel=1e-6)
+
+
+def test_a_stroke_takes_the_air_of_the_larger_barrel(prototype):
+    from sfm_core.design import stroke_air
+    rest = solve_force(prototype, 1 * BAR, 0.095)
+    working = solve_force(prototype, 3 * BAR, 0.095)
+    litres = stroke_air(rest, working)
+    expected = 1000 * ((3 * BAR + 101325) * working.volume
+                       - (1 * BAR + 101325) * rest.volume) / 101325
+    assert litres == pytest.approx(expected, rel=1e-12) and litres > 0
+    assert stroke_air(working, rest) == pytest.approx(-litres, rel=1e-12)
