@@ -14,7 +14,7 @@ setup(
     python_requires='>=3.10',
     install_requires=['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6', 'numba>=0.60'],
     extras_require={'plot': ['matplotlib>=3.7']},
-    data_files=[('share/sfm_muscle/config', ['config/prototype.yaml'])],
+    data_files=[('share/sfm_muscle/config', ['config/prototype.yaml', 'config/joint.yaml'])],
     entry_points={'console_scripts': ['sfm = sfm_core.cli:main',
                                       'sfm-ros = sfm_ros.client:main']},
 )

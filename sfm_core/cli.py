@@ -145,7 +145,37 @@ def _parser() -> argparse.ArgumentParser:
     figures = commands.add_parser('figures', parents=[common],
                                   help="the paper's Figs. 4 and 7-11 as PNG files")
     figures.add_argument('--out', required=True, metavar='DIR')
+    _joint_parser(commands, output)
     return parser
+
+
+def _joint_parser(commands, output) -> None:
+    """``sfm joint forward|inverse|map``: the antagonistic pair of sfm_core.joint."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument('--params', metavar='FILE',
+                        help='joint parameter YAML (default: config/joint.yaml)')
+    common.add_argument('--json', action='store_true', help='print JSON')
+    joint = commands.add_parser('joint', help='an antagonistic pair on a pulley: torque '
+                                              '[N m] and stiffness [N m/rad]')
+    actions = joint.add_subparsers(dest='joint_command', required=True)
+    forward = actions.add_parser('forward', parents=[common],
+                                 help='torque and stiffness at an angle and two pressures')
+    forward.add_argument('--angle', type=float, required=True, help='[rad], + in flexion')
+    for name in ('flexor', 'extensor'):
+        forward.add_argument(f'--{name}-pressure', type=float, required=True,
+                             help='gauge [Pa]')
+    inverse = actions.add_parser('inverse', parents=[common],
+                                 help='the two pressures for a torque and a stiffness')
+    inverse.add_argument('--angle', type=float, required=True, help='[rad]')
+    inverse.add_argument('--torque', type=float, required=True, help='[N m]')
+    inverse.add_argument('--stiffness', type=float, required=True, help='[N m/rad]')
+    joint_map = actions.add_parser('map', parents=[common, output],
+                                   help='torque and stiffness over the angle range')
+    for name in ('flexor', 'extensor'):
+        joint_map.add_argument(f'--{name}-pressure', type=float, required=True,
+                               help='gauge [Pa]')
+    joint_map.add_argument('--angles', type=_floats, help='angles [rad] (default: the '
+                                                          'range in 13 steps)')
 
 
 def _parameters(args) -> MuscleParameters:
@@ -418,6 +448,49 @@ def _figures(params, args) -> Table:
     return Table('Figures written', ['file'], [[str(p)] for p in written], {})
 
 
+def _joint(args):
+    """``sfm joint ...``: a state (forward, inverse) or a table over angles (map)."""
+    from . import joint
+    pair = joint.load_joint(args.params)
+    if args.joint_command == 'map':
+        angles = args.angles or list(np.linspace(pair.min_angle, pair.max_angle, 13))
+        rows = []
+        for angle in angles:
+            state = joint.joint_forward(pair, angle, args.flexor_pressure,
+                                        args.extensor_pressure)
+            rows.append([angle, state.torque, state.stiffness, state.status.label])
+        return Table(f'Joint torque and stiffness at {args.flexor_pressure:g} / '
+                     f'{args.extensor_pressure:g} Pa (flexor / extensor)',
+                     ['angle [rad]', 'torque [N m]', 'stiffness [N m/rad]', 'status'],
+                     rows, {})
+    if args.joint_command == 'forward':
+        state = joint.joint_forward(pair, args.angle, args.flexor_pressure,
+                                    args.extensor_pressure)
+    else:
+        state = joint.joint_inverse(pair, args.angle, args.torque, args.stiffness)
+    values = {name: getattr(state, name) for name in (
+        'angle', 'torque', 'stiffness', 'flexor_pressure', 'extensor_pressure',
+        'reachable_torque', 'reachable_stiffness')}
+    values.update(flexor_force=state.flexor.force, extensor_force=state.extensor.force,
+                  status=state.status.label)
+    return values
+
+
+def _print_values(values: dict, as_json: bool, units: dict) -> None:
+    if as_json:
+        print(json.dumps({k: _json_value(v) for k, v in values.items()}))
+        return
+    for name, value in values.items():
+        text = value if isinstance(value, str) else f'{value:.10g} {units.get(name, "")}'
+        print(f'{name:>19}  {text}')
+
+
+JOINT_UNITS = {'angle': 'rad', 'torque': 'N m', 'stiffness': 'N m/rad',
+               'flexor_pressure': 'Pa', 'extensor_pressure': 'Pa', 'flexor_force': 'N',
+               'extensor_force': 'N', 'reachable_torque': 'N m',
+               'reachable_stiffness': 'N m/rad'}
+
+
 DESIGN_COMMANDS = {'characteristic': _characteristic, 'sweep': _sweep, 'optimise': _optimise,
                    'fit': _fit, 'mckibben': _mckibben, 'figures': _figures}
 
@@ -452,6 +525,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     logger.setLevel(logging.INFO)
     args = _parser().parse_args(_negative_numbers(sys.argv[1:] if argv is None else argv))
     try:
+        if args.command == 'joint':
+            result = _joint(_with_output_defaults(args))
+            if isinstance(result, Table):
+                _emit(result, args)
+            else:
+                _print_values(result, args.json, JOINT_UNITS)
+                return 0 if result['status'] in ('ok', 'strain_limit') else 3
+            return 0
         params = _parameters(args)
         if args.command == 'force':
             _check_inputs(pressure=args.pressure, length=args.length)

@@ -19,10 +19,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 from typing import NamedTuple
 
 from .equilibrium import curve_point, fibre_strain, shape_functions
-from .params import MuscleParameters
+from .params import MuscleParameters, read_parameter_section
 from .results import Equilibrium, Status
 from .solve import solve_force, solve_pressure, stiffness
 
@@ -89,6 +90,43 @@ class JointParameters:
         """``(l1, l2)``, the flexor's and the extensor's lengths at ``angle`` [m]."""
         return (self.flexor_length - self.pulley_radius * angle,
                 self.extensor_length + self.pulley_radius * angle)
+
+
+#: The joint's own parameters, beside its two muscles' (``flexor.*``, ``extensor.*``).
+JOINT_FIELDS = ('pulley_radius', 'flexor_length', 'extensor_length', 'min_angle',
+                'max_angle', 'max_pressure')
+
+
+def load_joint(path: str | Path | None = None) -> JointParameters:
+    """A joint from a ROS 2 parameter file (``/**/joint_node: ros__parameters:``).
+
+    The muscles are the nested mappings ``flexor`` and ``extensor``, with the names of
+    the muscle schema; the prototype joint (``config/joint.yaml``) when ``path`` is
+    omitted.
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read, lacks or misnames a parameter, or holds an invalid
+        value (the message names the file and the field).
+    """
+    if path is None:
+        from .params import prototype_file
+        path = prototype_file().with_name('joint.yaml')
+    values = read_parameter_section(path, 'joint_node')
+    expected = set(JOINT_FIELDS) | {'flexor', 'extensor'}
+    if set(values) != expected:
+        raise ValueError(f'{path}: missing {sorted(expected - set(values))}, unknown '
+                         f'{sorted(set(values) - expected)}')
+    try:
+        muscles = {name: MuscleParameters.from_mapping(values[name])
+                   for name in ('flexor', 'extensor')}
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'{path}: {error}') from None
+    try:
+        return JointParameters(**{name: values[name] for name in JOINT_FIELDS}, **muscles)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'{path}: {error}') from None
 
 
 class JointState(NamedTuple):

@@ -335,12 +335,11 @@ def parse_value(text: str) -> Any:
     return yaml.load(text, Loader=RosYamlLoader)
 
 
-def read_parameter_section(path: str | Path) -> dict[str, Any]:
-    """All values of the ``muscle_node`` section of a ROS 2 parameter file, unvalidated.
+def read_parameter_section(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
+    """All values of the ``node_name`` section of a ROS 2 parameter file, unvalidated.
 
     The section's key may carry a namespace or wildcard (``/muscle/muscle_node``,
-    ``/**/muscle_node``, ``/**``). Used by the node, which takes its settings from the
-    same file.
+    ``/**/muscle_node``, ``/**``).
 
     Raises
     ------
@@ -352,24 +351,25 @@ def read_parameter_section(path: str | Path) -> dict[str, Any]:
         document = yaml.load(path.read_text(), Loader=RosYamlLoader)
     except (OSError, yaml.YAMLError) as error:
         raise ValueError(f'cannot read parameter file {path}: {error}') from None
-    values = _ros_parameters(document)
+    values = _ros_parameters(document, node_name)
     if values is None:
-        raise ValueError(f'{path}: expected a mapping "{NODE_NAME}: ros__parameters: ..." '
-                         'or a plain mapping of parameter names')
+        raise ValueError(f'{path}: expected a mapping "/**/{node_name}: ros__parameters: '
+                         '..." or a plain mapping of parameter names')
     return dict(values)
 
 
-def _ros_parameters(document: Any) -> Mapping[str, Any] | None:
+def _ros_parameters(document: Any, node_name: str) -> Mapping[str, Any] | None:
     """The parameter mapping inside a ROS 2 parameter file, or a plain mapping."""
     if not isinstance(document, Mapping):
         return None
     for key, section in document.items():
         # A node name may carry a namespace or wildcard ('/**', '/muscle/muscle_node').
-        if str(key).rsplit('/', 1)[-1] in (NODE_NAME, '**') and isinstance(section, Mapping):
+        if str(key).rsplit('/', 1)[-1] in (node_name, '**') and isinstance(section, Mapping):
             values = section.get('ros__parameters')
             if isinstance(values, Mapping):
                 return values
-    return document if any(key in SPECS_BY_NAME for key in document) else None
+    return document if node_name == NODE_NAME and any(
+        key in SPECS_BY_NAME for key in document) else None
 
 
 def dump_parameters(parameters: MuscleParameters, extra: Mapping[str, Any] | None = None,

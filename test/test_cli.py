@@ -256,3 +256,26 @@ def test_fit_json_has_named_fields(capsys, tmp_path, prototype):
 def test_mckibben_names_tondu_lopez_for_a_correction(capsys):
     out = run_json(capsys, 'mckibben', '--pressures', '3e5', '--correction', '1.25', '--json')
     assert 'Tondu-Lopez' in out['title'] and 'k = 1.25' in out['title']
+
+
+def test_joint_commands(capsys):
+    from sfm_core.joint import joint_forward, load_joint
+    joint = load_joint()
+    out = run_json(capsys, 'joint', 'forward', '--angle', '0.1', '--flexor-pressure', '3e5',
+                   '--extensor-pressure', '2e5', '--json')
+    state = joint_forward(joint, 0.1, 3e5, 2e5)
+    assert out['torque'] == state.torque and out['stiffness'] == state.stiffness
+    out = run_json(capsys, 'joint', 'inverse', '--angle', '0.1', '--torque',
+                   str(state.torque), '--stiffness', str(state.stiffness), '--json')
+    assert out['status'] == 'ok'
+    assert out['flexor_pressure'] == pytest.approx(3e5, rel=1e-6)
+    assert out['extensor_pressure'] == pytest.approx(2e5, rel=1e-6)
+    assert main(['joint', 'inverse', '--angle', '0.1', '--torque', '10',
+                 '--stiffness', '1e4', '--json']) == 3
+    out = json.loads(capsys.readouterr().out)
+    assert out['status'] == 'unreachable' and out['reachable_torque'] == 10
+    out = run_json(capsys, 'joint', 'map', '--flexor-pressure', '2e5',
+                   '--extensor-pressure', '2e5', '--angles', '-0.2,0,0.2', '--json')
+    assert [row[0] for row in out['rows']] == [-0.2, 0.0, 0.2]
+    torques = [row[1] for row in out['rows']]
+    assert torques[0] > torques[1] > torques[2]      # flexing shortens the flexor
