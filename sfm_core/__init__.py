@@ -12,9 +12,10 @@ equations (4)-(8), and the solves built on them.
 
 from .params import (PARAMETER_SPECS, MuscleParameters, ParameterSpec, dump_parameters,
                      load_parameters, prototype_file)
+from .length import solve_length
 from .results import Equilibrium, Status, Stiffness
-from .solve import (DEFAULT_MAX_PRESSURE, solve_force, solve_length, solve_pressure,
-                    stiffness, threshold_pressure)
+from .solve import (DEFAULT_MAX_PRESSURE, solve_force, solve_pressure, stiffness,
+                    threshold_pressure)
 
 __all__ = [
     'PARAMETER_SPECS', 'MuscleParameters', 'ParameterSpec', 'dump_parameters',

@@ -33,8 +33,8 @@ import numpy as np
 from .params import (PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_parameters,
                      load_parameters)
 from .results import Equilibrium, Status, input_error
-from .solve import (DEFAULT_MAX_PRESSURE, solve_force, solve_length,
-                    solve_pressure)
+from .length import solve_length
+from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_pressure
 
 logger = logging.getLogger('sfm')
 

@@ -197,18 +197,11 @@ def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: 
 def paper_terms(params: MuscleParameters, pressure, length, force, fibre_tension,
                 fibre_length, curvature_radius, phi, sin=np.sin, cos=np.cos, pi=math.pi,
                 number=float, fibre_sum=None):
-    """The terms of equations (4)-(8), written straight from the paper.
+    """The terms of equations (4)-(8) [N, N, m, m, m] as printed in the paper, to check with.
 
     Each equation is the sum of its terms. ``sin``, ``cos``, ``pi`` and ``number`` (to
-    convert the parameters) choose the arithmetic: numpy by default; the tests pass
-    mpmath's to check solutions in 40 digits, the benchmark math's for its naive fsolve
-    (with ``fibre_sum``, S, computed once). This is the paper's form, independent of
-    the equilibrium curve the solver uses.
-
-    Returns
-    -------
-    tuple of 5 tuples
-        The terms of (4), (5), (6), (7), (8): [N], [N], [m], [m], [m].
+    convert the parameters) choose the arithmetic: numpy's by default, mpmath's for the
+    tests' 40-digit check, math's (with ``fibre_sum``, S, given) for the naive fsolve.
     """
     E, s, ri, r0 = (number(params.rubber_youngs_modulus), number(params.wall_thickness),
                     number(params.chamber_radius), number(params.end_cap_radius))

@@ -1,4 +1,4 @@
-"""Solves of the equilibrium: forward, inverse, threshold, equilibrium length, stiffness.
+"""Solves of the equilibrium: forward, inverse, threshold pressure, stiffness.
 
 One search, written once on floats (:mod:`math`, no numpy), serves every entry point:
 floats run it as plain Python, arrays run the same functions compiled by numba
@@ -365,13 +365,7 @@ def _run(loop_name, params, *inputs, rows=12, with_status=True):
 # ------------------------------------------------------------------------------------
 
 def _scalars(*values):
-    """The values as floats if every one is a scalar, else None (arrays).
-
-    Raises
-    ------
-    TypeError
-        For a value that is not a number or an array of numbers.
-    """
+    """The values as floats if every one is a scalar, else None; TypeError for non-numbers."""
     for value in values:
         if type(value) is not float:
             break
@@ -391,9 +385,8 @@ _STATUSES = tuple(Status)
 
 
 def _scalar_record(result) -> Equilibrium:
-    values, status = result
     # tuple.__new__: the named tuple's own __new__ costs twice as much
-    return tuple.__new__(Equilibrium, values + (_STATUSES[status],))
+    return tuple.__new__(Equilibrium, result[0] + (_STATUSES[result[1]],))
 
 
 def solve_force(params: MuscleParameters, pressure, length) -> Equilibrium:
@@ -456,14 +449,9 @@ def solve_pressure(params: MuscleParameters, force, length,
 
 
 def threshold_pressure(params: MuscleParameters, length, max_pressure=DEFAULT_MAX_PRESSURE):
-    """The gauge pressure p_min(l) below which the muscle cannot pull at ``length`` [Pa].
+    """The gauge pressure p_min(l) [Pa] below which the muscle cannot pull at ``length``.
 
-    It is the inverse solve for F = 0; NaN where no such pressure exists up to
-    ``max_pressure``.
-
-    Returns
-    -------
-    numeric [Pa]
+    It is the inverse solve for F = 0; NaN where none exists up to ``max_pressure``.
     """
     return solve_pressure(params, 0.0, length, max_pressure).pressure
 
@@ -487,60 +475,3 @@ def stiffness(params: MuscleParameters, equilibrium: Equilibrium) -> Stiffness:
     if scalars is not None:
         return Stiffness(*sensitivity_kernel(params.constants, *scalars))
     return Stiffness(*_run('sensitivity_loop', params, *values, rows=2, with_status=False))
-
-
-def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
-    """The equilibrium length at a gauge pressure under a load ``force``.
-
-    With ``force = 0`` this is the free contraction: ``contraction`` is the stroke. F
-    rises with l at a fixed pressure (paper Fig. 4): the length is the root of F(l) =
-    force below the fibres' reach l0 (1 + max_fibre_strain), by a bracketed Newton
-    iteration in l with dF/dl from :func:`stiffness`.
-
-    Parameters
-    ----------
-    params : MuscleParameters
-    pressure : numeric [Pa]
-        Gauge pressure p.
-    force : numeric [N]
-        Load the muscle holds, >= 0.
-
-    Returns
-    -------
-    Equilibrium
-        The forward solution at the length found (``length`` [m]). UNREACHABLE where
-        no length up to the fibres' reach carries the load at this pressure.
-    """
-    if np.ndim(pressure) == 0 and np.ndim(force) == 0:
-        return _length_scalar(params.constants, as_float(pressure), as_float(force))
-    p, f = np.broadcast_arrays(np.asarray(pressure, dtype=float), np.asarray(force, float))
-    records = [_length_scalar(params.constants, a, b) for a, b in zip(p.flat, f.flat)]
-    *values, status = (np.reshape(v, p.shape) for v in zip(*records))
-    return Equilibrium(*values, status.astype(np.int8))
-
-
-def _length_scalar(c, pressure, target) -> Equilibrium:
-    lo, hi = 0.0, c.initial_length * (1.0 + c.max_fibre_strain)
-    length, status = hi, _UNREACHABLE
-    if not (math.isfinite(pressure) and 0.0 <= target < math.inf):
-        length, status = _NAN, _INVALID_INPUT
-    for _ in range(MAX_ITERATIONS if status == _UNREACHABLE else 0):
-        record = _scalar_record(forward_kernel(c, pressure, length))
-        newton = _NAN
-        if record.status.has_equilibrium:
-            newton = length - (record.force - target) / sensitivity_kernel(
-                c, pressure, length, record.phi)[0]
-            if record.force >= target:
-                hi, status = length, _OK
-            elif length == hi:
-                break                  # F rises with l: the reach itself falls short
-            else:
-                lo = length
-        else:
-            lo = length
-        if status == _OK and (abs(newton - length) <= _TOLERANCE * length
-                              or hi - lo <= _TOLERANCE * hi):
-            return record if lo < newton < hi or newton == length else _scalar_record(
-                forward_kernel(c, pressure, hi))
-        length = newton if lo < newton < hi else 0.5 * (lo + hi)
-    return _scalar_record(_record(c, pressure, length, _NAN, status))

@@ -1,0 +1,79 @@
+"""The equilibrium length at a pressure under a load: a root in l over forward solves."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .params import MuscleParameters
+from .results import Equilibrium, Status, as_float
+from .solve import MAX_ITERATIONS, solve_force, stiffness
+
+_TOLERANCE = 4.0 * np.finfo(float).eps
+
+
+def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
+    """The equilibrium length at a gauge pressure under a load ``force``.
+
+    With ``force = 0`` this is the free contraction: ``contraction`` is the stroke. F
+    rises with l at a fixed pressure (paper Fig. 4): the length is the root of F(l) =
+    force below the fibres' reach l0 (1 + max_fibre_strain), by a bracketed Newton
+    iteration in l with dF/dl from :func:`sfm_core.solve.stiffness`.
+
+    Parameters
+    ----------
+    params : MuscleParameters
+    pressure : numeric [Pa]
+        Gauge pressure p.
+    force : numeric [N]
+        Load the muscle holds, >= 0.
+
+    Returns
+    -------
+    Equilibrium
+        The forward solution at the length found (``length`` [m]). UNREACHABLE where
+        no length up to the fibres' reach carries the load at this pressure;
+        INVALID_INPUT for a non-finite pressure or a negative or non-finite load.
+    """
+    if np.ndim(pressure) == 0 and np.ndim(force) == 0:
+        return _length_scalar(params, as_float(pressure), as_float(force))
+    p, f = np.broadcast_arrays(np.asarray(pressure, dtype=float), np.asarray(force, float))
+    records = [_length_scalar(params, a, b) for a, b in zip(p.flat, f.flat)]
+    *values, status = (np.reshape(v, p.shape) for v in zip(*records))
+    return Equilibrium(*values, status.astype(np.int8))
+
+
+def _no_length(params, pressure, length, status) -> Equilibrium:
+    """The record of no equilibrium: NaN but for the inputs."""
+    contraction = (params.initial_length - length) / params.initial_length
+    return Equilibrium(math.nan, pressure, length, contraction, *(math.nan,) * 8, status)
+
+
+def _length_scalar(params, pressure, target) -> Equilibrium:
+    if not (math.isfinite(pressure) and 0.0 <= target < math.inf):
+        return _no_length(params, pressure, math.nan, Status.INVALID_INPUT)
+    lo, hi = 0.0, params.initial_length * (1.0 + params.max_fibre_strain)
+    length, found = hi, False
+    for _ in range(MAX_ITERATIONS):
+        record = solve_force(params, pressure, length)
+        newton = math.nan
+        if record.status.has_equilibrium:
+            newton = length - (record.force - target) / stiffness(
+                params, record).force_per_length
+            if record.force >= target:
+                hi, found = length, True
+            elif length == hi:
+                break                  # F rises with l: the reach itself falls short
+            else:
+                lo = length
+        else:
+            lo = length
+        if found and (abs(newton - length) <= _TOLERANCE * length
+                      or hi - lo <= _TOLERANCE * hi):
+            if lo < newton < hi or newton == length:
+                return record
+            return solve_force(params, pressure, hi)
+        length = newton if lo < newton < hi else 0.5 * (lo + hi)
+    return _no_length(params, pressure, length, Status.UNREACHABLE if not found
+                      else Status.NOT_CONVERGED)
