@@ -32,7 +32,7 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from sfm_core import load_parameters, solve_force, solve_pressure  # noqa: E402
 from sfm_muscle.srv import InversePressure  # noqa: E402
-from sfm_ros.muscle_node import OUTPUT_QOS, SENSOR_QOS  # noqa: E402
+from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 AMBIENT = 101325.0

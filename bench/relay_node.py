@@ -13,7 +13,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from sfm_ros.muscle_node import OUTPUT_QOS, SENSOR_QOS
+from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS
 
 
 class Relay(Node):

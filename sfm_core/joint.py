@@ -20,10 +20,10 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, Mapping, NamedTuple
 
 from .equilibrium import curve_point, fibre_strain, shape_functions
-from .params import MuscleParameters, read_parameter_section
+from .params import MuscleParameters, ParameterSpec, check_value, read_parameter_section
 from .results import Equilibrium, Status
 from .solve import solve_force, solve_pressure, stiffness
 
@@ -33,6 +33,25 @@ MAX_ITERATIONS = 100
 #: monotonically along it.
 _SAMPLES = 16
 _TOLERANCE = 1e-12
+
+
+#: The joint's own parameters, beside its two muscles' (``flexor.*``, ``extensor.*``).
+JOINT_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('pulley_radius', 'r', 'm', 'lever arm of both muscles on the joint',
+                  1e-5, 10.0),
+    ParameterSpec('flexor_length', 'L1', 'm', "the flexor's length at angle 0", 1e-5, 100.0),
+    ParameterSpec('extensor_length', 'L2', 'm', "the extensor's length at angle 0",
+                  1e-5, 100.0),
+    ParameterSpec('min_angle', 'theta_min', 'rad', "the joint's range, lower end (extension)",
+                  -math.pi, math.pi),
+    ParameterSpec('max_angle', 'theta_max', 'rad', "the joint's range, upper end (flexion)",
+                  -math.pi, math.pi),
+    ParameterSpec('max_pressure', 'p_max', 'Pa',
+                  'highest gauge pressure the supply gives either muscle', 1.0, 1e8),
+)
+JOINT_FIELDS = tuple(spec.name for spec in JOINT_SPECS)
+#: The two muscles' names, as the parameter files nest them.
+MUSCLES = ('flexor', 'extensor')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,8 +74,8 @@ class JointParameters:
     Raises
     ------
     ValueError
-        For a value that is not finite and positive where it must be, an empty angle
-        range, or a range over which a muscle's length would reach 0.
+        For a value outside its range in :data:`JOINT_SPECS`, an empty angle range, or
+        a range over which a muscle's length would reach 0.
     """
 
     pulley_radius: float
@@ -69,32 +88,56 @@ class JointParameters:
     max_pressure: float
 
     def __post_init__(self) -> None:
-        for name in ('pulley_radius', 'flexor_length', 'extensor_length', 'max_pressure'):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f'{name} = {value!r}: expected a finite number > 0')
+        for spec in JOINT_SPECS:
+            object.__setattr__(self, spec.name, check_value(spec, getattr(self, spec.name)))
         for name in ('flexor', 'extensor'):
             if not isinstance(getattr(self, name), MuscleParameters):
                 raise ValueError(f'{name}: expected MuscleParameters')
-        if not (math.isfinite(self.min_angle) and math.isfinite(self.max_angle)
-                and self.min_angle < self.max_angle):
+        if not self.min_angle < self.max_angle:
             raise ValueError(f'angle range [{self.min_angle!r}, {self.max_angle!r}] rad: '
-                             'expected finite min_angle < max_angle')
+                             'expected min_angle < max_angle')
         for angle in (self.min_angle, self.max_angle):
             lengths = self.lengths(angle)
             if min(lengths) <= 0.0:
                 raise ValueError(f'at {angle} rad the muscles would be {lengths[0]:g} and '
                                  f'{lengths[1]:g} m long: expected both > 0')
 
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> 'JointParameters':
+        """A joint from the names of :data:`JOINT_SPECS` and two mappings of muscle names.
+
+        ``values['flexor']`` and ``values['extensor']`` hold each muscle's parameters
+        by the muscle schema's names (as in ``config/joint.yaml``).
+
+        Raises
+        ------
+        ValueError
+            For a missing or unknown name, or an invalid value (the message names it).
+        """
+        expected = set(JOINT_FIELDS) | set(MUSCLES)
+        if set(values) != expected:
+            raise ValueError(f'joint parameters: missing {sorted(expected - set(values))}, '
+                             f'unknown {sorted(set(values) - expected)}')
+        muscles = {}
+        for name in MUSCLES:
+            if not isinstance(values[name], Mapping):
+                raise ValueError(f'{name}: expected a mapping of muscle parameters')
+            try:
+                muscles[name] = MuscleParameters.from_mapping(values[name])
+            except ValueError as error:
+                raise ValueError(f'{name}: {error}') from None
+        return cls(**{name: values[name] for name in JOINT_FIELDS}, **muscles)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The joint as :meth:`from_mapping` takes it (muscles as nested dicts)."""
+        values = {name: getattr(self, name) for name in JOINT_FIELDS}
+        values.update({name: getattr(self, name).as_dict() for name in MUSCLES})
+        return values
+
     def lengths(self, angle: float) -> tuple[float, float]:
         """``(l1, l2)``, the flexor's and the extensor's lengths at ``angle`` [m]."""
         return (self.flexor_length - self.pulley_radius * angle,
                 self.extensor_length + self.pulley_radius * angle)
-
-
-#: The joint's own parameters, beside its two muscles' (``flexor.*``, ``extensor.*``).
-JOINT_FIELDS = ('pulley_radius', 'flexor_length', 'extensor_length', 'min_angle',
-                'max_angle', 'max_pressure')
 
 
 def load_joint(path: str | Path | None = None) -> JointParameters:
@@ -114,17 +157,8 @@ def load_joint(path: str | Path | None = None) -> JointParameters:
         from .params import prototype_file
         path = prototype_file().with_name('joint.yaml')
     values = read_parameter_section(path, 'joint_node')
-    expected = set(JOINT_FIELDS) | {'flexor', 'extensor'}
-    if set(values) != expected:
-        raise ValueError(f'{path}: missing {sorted(expected - set(values))}, unknown '
-                         f'{sorted(set(values) - expected)}')
     try:
-        muscles = {name: MuscleParameters.from_mapping(values[name])
-                   for name in ('flexor', 'extensor')}
-    except (TypeError, ValueError) as error:
-        raise ValueError(f'{path}: {error}') from None
-    try:
-        return JointParameters(**{name: values[name] for name in JOINT_FIELDS}, **muscles)
+        return JointParameters.from_mapping(values)
     except (TypeError, ValueError) as error:
         raise ValueError(f'{path}: {error}') from None
 

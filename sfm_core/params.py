@@ -129,7 +129,7 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
 SPECS_BY_NAME: Mapping[str, ParameterSpec] = {spec.name: spec for spec in PARAMETER_SPECS}
 
 
-def _check(spec: ParameterSpec, value: Any) -> float | int:
+def check_value(spec: ParameterSpec, value: Any) -> float | int:
     """Return ``value`` as the spec's type, or raise ValueError saying what is wrong."""
     def fail(why: str) -> ValueError:
         return ValueError(f'{spec.name} ({spec.symbol}, {spec.unit}) = {value!r} {why}: '
@@ -198,7 +198,7 @@ class MuscleParameters:
 
     def __post_init__(self) -> None:
         for spec in PARAMETER_SPECS:
-            object.__setattr__(self, spec.name, _check(spec, getattr(self, spec.name)))
+            object.__setattr__(self, spec.name, check_value(spec, getattr(self, spec.name)))
         if self.end_cap_radius < self.chamber_radius:
             raise ValueError(
                 f'end_cap_radius (r0, m) = {self.end_cap_radius!r} is smaller than '

@@ -16,22 +16,11 @@ the reason. Messages in, one core call, messages out: the model is sfm_core's.
 
 from __future__ import annotations
 
-import functools
-import gc
 import math
-import signal
 import sys
-import traceback
-from typing import NamedTuple
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
@@ -44,32 +33,9 @@ from sfm_muscle.srv import InversePressure, PredictForce
 
 from . import conversions, startup
 from .conversions import Reading
+from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, Setting, run, spec_descriptor
 
 NODE_NAME = 'muscle_node'
-
-#: Inputs from sensor drivers: best effort accepts both best-effort and reliable
-#: publishers; a short queue keeps the newest sample, which is all the model wants.
-SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                        reliability=ReliabilityPolicy.BEST_EFFORT,
-                        durability=DurabilityPolicy.VOLATILE)
-#: Outputs: reliable, so that reliable and best-effort subscribers both match.
-OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-
-#: Seconds between two throttled warnings of the same kind.
-WARN_PERIOD = 5.0
-
-
-class Setting(NamedTuple):
-    """One of the node's own parameters (the model's come from sfm_core)."""
-
-    name: str
-    default: float | str
-    description: str
-    minimum: float | None = None
-    maximum: float | None = None
-
 
 NODE_SETTINGS = (
     Setting('pressure_reference', 'absolute',
@@ -83,31 +49,23 @@ NODE_SETTINGS = (
 )
 
 
-def _descriptor(description: str, minimum=None, maximum=None, integer=False):
-    descriptor = ParameterDescriptor(description=description)
-    if minimum is not None and integer:
-        descriptor.integer_range = [IntegerRange(from_value=int(minimum),
-                                                 to_value=int(maximum), step=1)]
-    elif minimum is not None:
-        descriptor.floating_point_range = [FloatingPointRange(
-            from_value=float(minimum), to_value=float(maximum), step=0.0)]
-    return descriptor
+#: The start-up check's view of the parameters (sfm_ros.startup).
+SCHEMA = startup.Schema(
+    types={**startup.model_types(PARAMETER_SPECS),
+           **{setting.name: type(setting.default) for setting in NODE_SETTINGS}},
+    required=[spec.name for spec in PARAMETER_SPECS],
+    build=lambda values: MuscleParameters(**{s.name: values[s.name] for s in PARAMETER_SPECS}))
 
 
-class MuscleNode(Node):
+class MuscleNode(ModelNode):
     """Force from pressure and length; pressure for a target force."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._fault = None         # why the last callback failed, until one succeeds
+        super().__init__(NODE_NAME, NODE_SETTINGS, **kwargs)
         prototype = load_parameters()
         for spec in PARAMETER_SPECS:
-            self.declare_parameter(spec.name, getattr(prototype, spec.name), _descriptor(
-                f'{spec.symbol}: {spec.description} [{spec.unit}]', spec.minimum,
-                spec.maximum, spec.integer))
-        for setting in NODE_SETTINGS:
-            self.declare_parameter(setting.name, setting.default, _descriptor(
-                setting.description, setting.minimum, setting.maximum))
+            self.declare_parameter(spec.name, getattr(prototype, spec.name),
+                                   spec_descriptor(spec))
         self._muscle = self._muscle_from_parameters()
         self._read_settings()
         self._check_settings(self._settings)
@@ -124,7 +82,7 @@ class MuscleNode(Node):
         self._command_pub = self.create_publisher(FluidPressure, 'pressure_command',
                                                   OUTPUT_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        guarded = self._guarded
+        guarded = self.guarded
         self.create_subscription(FluidPressure, 'pressure', guarded(self._on_pressure),
                                  SENSOR_QOS)
         self.create_subscription(Float64, 'length', guarded(self._on_length), SENSOR_QOS)
@@ -137,34 +95,6 @@ class MuscleNode(Node):
         self.get_logger().info(
             f'serving the muscle model (l0 = {self._muscle.initial_length} m, '
             f'pressure reference: {self._setting("pressure_reference")})')
-
-    def _guarded(self, callback):
-        """``callback``, made unable to end the node.
-
-        An exception (a defect: the core reports bad input as a status) is logged as
-        one throttled ERROR with its traceback and shown in the diagnostics until an
-        input is served again; nothing is published, and a service answers
-        ``success: false`` with the reason.
-        """
-        @functools.wraps(callback)
-        def guarded(*args):
-            try:
-                return callback(*args)
-            except Exception as error:     # any defect: the node must outlive it
-                reason = f'{callback.__name__} failed: {type(error).__name__}: {error}'
-                if self.context.ok():          # (shutting down, publishing fails, as it may)
-                    self._fault = reason
-                    self.get_logger().error(f'{reason}\n{traceback.format_exc()}',
-                                            throttle_duration_sec=WARN_PERIOD)
-                if len(args) != 2:
-                    return None
-                response = args[1]             # a service's (request, response)
-                response.success, response.message = False, reason
-                for name in ('pressure', 'force'):
-                    if hasattr(response, name):
-                        setattr(response, name, math.nan)
-                return response
-        return guarded
 
     # -- parameters --------------------------------------------------------------------
 
@@ -227,14 +157,14 @@ class MuscleNode(Node):
             return
         error = self._pressure.error or self._length.error
         if error:
-            self._warn(error)
+            self.warn(error)
             record = conversions.invalid_record(self._pressure.value, self._length.value)
         else:
             record = solve_force(self._muscle, self._pressure.value, self._length.value)
             force = conversions.published_force(record)
             if force is None:
-                self._warn(f'{record.status.label}: {record.status.meaning} '
-                           f'(p = {record.pressure:g} Pa, l = {record.length:g} m)')
+                self.warn(f'{record.status.label}: {record.status.meaning} '
+                          f'(p = {record.pressure:g} Pa, l = {record.length:g} m)')
             else:
                 # the force first: it is what a control loop waits for
                 self._force_pub.publish(Float64(data=force))
@@ -247,14 +177,11 @@ class MuscleNode(Node):
     def _on_force_target(self, message: Float64) -> None:
         record, error = self._solve_inverse(message.data, math.nan)
         if error:
-            self._warn(f'force_target {message.data} N: {error}')
+            self.warn(f'force_target {message.data} N: {error}')
             return
         self._command_pub.publish(conversions.pressure_message(
             record.pressure, self._setting('pressure_reference'),
             self._setting('ambient_pressure'), self.get_clock().now().to_msg()))
-
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(text, throttle_duration_sec=WARN_PERIOD)
 
     # -- services ----------------------------------------------------------------------
 
@@ -278,7 +205,7 @@ class MuscleNode(Node):
         response.pressure = record.pressure if error is None else math.nan
         response.message = error or record.status.label
         if record is not None:
-            response.state = conversions.state_message(record, self._now())
+            response.state = conversions.state_message(record, self.now())
         return response
 
     def _predict_force(self, request, response):
@@ -293,11 +220,8 @@ class MuscleNode(Node):
         response.success = force is not None
         response.force = math.nan if force is None else force
         response.message = f'{record.status.label}: {record.status.meaning}'
-        response.state = conversions.state_message(record, self._now())
+        response.state = conversions.state_message(record, self.now())
         return response
-
-    def _now(self):
-        return self.get_clock().now().to_msg()
 
     # -- diagnostics -------------------------------------------------------------------
 
@@ -312,7 +236,7 @@ class MuscleNode(Node):
                 ('force [N]', record.force), ('max_strain [1]', record.max_strain),
                 ('status', Status(int(record.status)).label))]
         array = DiagnosticArray(status=[status])
-        array.header.stamp = self._now()
+        array.header.stamp = self.now()
         self._diagnostics_pub.publish(array)
 
     def _diagnosis(self):
@@ -336,40 +260,7 @@ class MuscleNode(Node):
 
 def main(args=None) -> int:
     """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
-    argv = sys.argv if args is None else args
-    logger = rclpy.logging.get_logger(NODE_NAME)
-    try:
-        startup.check_arguments(argv, NODE_NAME, {s.name: s.default for s in NODE_SETTINGS})
-        rclpy.init(args=argv)
-    except (startup.StartupError, RuntimeError) as error:   # rcl's own refusals too
-        logger.fatal(f'cannot start: {error}')
-        return 2
-    node, code = None, 0
-    try:
-        node = MuscleNode()
-        # what start-up allocated never dies: keep it out of the collector's passes,
-        # which otherwise show in the latency tail of a 1 kHz stream
-        gc.freeze()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception as error:
-        if node is None and isinstance(error, (ValueError, ParameterException)):
-            logger.fatal(f'cannot start: {error}')       # invalid parameters
-            code = 2
-        elif rclpy.ok():
-            raise
-        # else SIGTERM's shutdown raced the executor, which then raises RCLError: a
-        # clean stop all the same
-    finally:
-        # the terminal and ros2 launch both send SIGINT: a second one must not land in
-        # the clean-up
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run(MuscleNode, NODE_NAME, SCHEMA, args)
 
 
 if __name__ == '__main__':

@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import difflib
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import yaml
 
-from sfm_core import PARAMETER_SPECS, MuscleParameters
 from sfm_core.params import RosYamlLoader, parse_value
 
-_MODEL = {spec.name: spec for spec in PARAMETER_SPECS}
 _TYPE_NAMES = {int: 'an integer', float: 'a double', str: 'a string', bool: 'a boolean'}
 
 
@@ -26,7 +24,20 @@ class StartupError(Exception):
     """An argument the node refuses to start with (its message is the one FATAL line)."""
 
 
-def check_arguments(argv, node_name: str, settings: Mapping[str, Any]) -> None:
+class Schema(NamedTuple):
+    """A node's parameters as the start-up check sees them."""
+
+    types: Mapping[str, type]   # every declared name (nested ones as 'flexor.name'), type
+    required: Sequence[str]     # the names a parameter file must give
+    build: Callable[[Mapping[str, Any]], Any]   # the model from them; ValueError if invalid
+
+
+def model_types(specs, prefix: str = '') -> dict[str, type]:
+    """The declared types of a model schema's parameters, their names after ``prefix``."""
+    return {prefix + spec.name: int if spec.integer else float for spec in specs}
+
+
+def check_arguments(argv, node_name: str, schema: Schema) -> None:
     """Check the ROS arguments of ``argv`` that set the node's parameters.
 
     Parameters
@@ -35,19 +46,17 @@ def check_arguments(argv, node_name: str, settings: Mapping[str, Any]) -> None:
         The process arguments (``--ros-args`` and what follows).
     node_name : str
         The node's name, as the parameter files key it.
-    settings : mapping
-        The node's own parameters and their defaults (their types are the rule).
+    schema : Schema
+        The node's parameters, their types, and how its model is built from them.
 
     Raises
     ------
     StartupError
         For a missing, unreadable or malformed file, a section rcl would not apply to
         this node, an undeclared name (with the nearest declared one), a value of the
-        wrong type, or a set of model parameters the core refuses.
+        wrong type, a file that lacks a model parameter, or a set the core refuses.
     """
     files, overrides, namespace = _parameter_arguments(list(argv))
-    declared = {name: (int if spec.integer else float) for name, spec in _MODEL.items()}
-    declared.update({name: type(default) for name, default in settings.items()})
     values: dict[str, tuple[Any, str]] = {}          # name -> (value, where it was set)
     for path in files:
         for name, value in _file_section(path, node_name, namespace).items():
@@ -55,18 +64,18 @@ def check_arguments(argv, node_name: str, settings: Mapping[str, Any]) -> None:
     for name, value in overrides:
         values[name] = value, f'-p {name}:={value}'
     for name, (value, where) in values.items():
-        _check_value(name, value, where, declared)
+        _check_value(name, value, where, schema.types)
     if files:
-        missing = [name for name in _MODEL if name not in values]
+        where = ', '.join(str(f) for f in files)
+        missing = [name for name in schema.required if name not in values]
         if missing:
-            raise StartupError(f'{", ".join(str(f) for f in files)}: missing '
-                               f'{", ".join(missing)} (a parameter file gives every model '
-                               'parameter, so that none is left at the prototype\'s value '
-                               'by mistake)')
+            raise StartupError(f'{where}: missing {", ".join(missing)} (a parameter file '
+                               'gives every model parameter, so that none is left at the '
+                               'prototype\'s value by mistake)')
         try:
-            MuscleParameters(**{name: values[name][0] for name in _MODEL})
+            schema.build({name: value for name, (value, _) in values.items()})
         except ValueError as error:
-            raise StartupError(f'{", ".join(str(f) for f in files)}: {error}') from None
+            raise StartupError(f'{where}: {error}') from None
 
 
 def _parameter_arguments(argv):
@@ -128,7 +137,7 @@ def _file_section(path: Path, node_name: str, namespace: str) -> dict:
                 f'{path}: section {key!r} applies only to a node outside any namespace, '
                 f'and this one is {full_name}: key it "/**/{node_name}"')
         if key in (node_name, full_name, '/**', f'/**/{node_name}'):
-            values.update(section['ros__parameters'])
+            values.update(_flattened(section['ros__parameters']))
     if not values:
         raise StartupError(f'{path}: no section for {full_name} '
                            f'(expected "/**/{node_name}: ros__parameters: ...")')
@@ -149,3 +158,14 @@ def _check_value(name: str, value: Any, where: str, declared: Mapping[str, type]
         raise StartupError(f'{where}: {name} = {value!r} is '
                            f'{_TYPE_NAMES.get(type(value), type(value).__name__)}, '
                            f'expected {_TYPE_NAMES[kind]}')
+
+
+def _flattened(mapping, prefix=''):
+    """Nested mappings as rcl reads them: ``{'flexor': {'a': 1}}`` is ``flexor.a``."""
+    values = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            values.update(_flattened(value, f'{prefix}{key}.'))
+        else:
+            values[f'{prefix}{key}'] = value
+    return values

@@ -1,0 +1,154 @@
+"""What the package's nodes share: QoS, parameter descriptors, guarded callbacks, main().
+
+Each node is one class on :class:`ModelNode`; its module's ``main`` is :func:`run` with
+the node's class and its parameter :class:`~sfm_ros.startup.Schema`.
+"""
+
+from __future__ import annotations
+
+import functools
+import gc
+import math
+import signal
+import sys
+import traceback
+from typing import Callable, NamedTuple
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from sfm_core.params import ParameterSpec
+
+from . import startup
+
+#: Inputs from sensor drivers: best effort accepts both best-effort and reliable
+#: publishers; a short queue keeps the newest sample, which is all the model wants.
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
+#: Outputs: reliable, so that reliable and best-effort subscribers both match.
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: Seconds between two throttled warnings of the same kind.
+WARN_PERIOD = 5.0
+
+
+class Setting(NamedTuple):
+    """One of a node's own parameters (the model's come from sfm_core's schemas)."""
+
+    name: str
+    default: float | str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+
+
+def descriptor(description: str, minimum=None, maximum=None,
+               integer=False) -> ParameterDescriptor:
+    """A descriptor with the range rclpy enforces itself."""
+    result = ParameterDescriptor(description=description)
+    if minimum is not None and integer:
+        result.integer_range = [IntegerRange(from_value=int(minimum),
+                                             to_value=int(maximum), step=1)]
+    elif minimum is not None:
+        result.floating_point_range = [FloatingPointRange(
+            from_value=float(minimum), to_value=float(maximum), step=0.0)]
+    return result
+
+
+def spec_descriptor(spec: ParameterSpec, prefix: str = '') -> ParameterDescriptor:
+    """The descriptor of a model parameter: symbol, description, unit and range."""
+    return descriptor(f'{prefix}{spec.symbol}: {spec.description} [{spec.unit}]',
+                      spec.minimum, spec.maximum, spec.integer)
+
+
+class ModelNode(Node):
+    """A node whose callbacks cannot end it, with throttled warnings."""
+
+    def __init__(self, node_name: str, settings, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self._fault = None         # why the last callback failed, until one succeeds
+        for setting in settings:
+            self.declare_parameter(setting.name, setting.default, descriptor(
+                setting.description, setting.minimum, setting.maximum))
+
+    def guarded(self, callback):
+        """``callback``, made unable to end the node.
+
+        An exception (a defect: the core reports bad input as a status) is logged as
+        one throttled ERROR with its traceback and shown in the diagnostics until an
+        input is served again; nothing is published, and a service answers
+        ``success: false`` with the reason (and NaN in its float fields).
+        """
+        @functools.wraps(callback)
+        def guarded(*args):
+            try:
+                return callback(*args)
+            except Exception as error:     # any defect: the node must outlive it
+                reason = f'{callback.__name__} failed: {type(error).__name__}: {error}'
+                if self.context.ok():          # (shutting down, publishing fails, as it may)
+                    self._fault = reason
+                    self.get_logger().error(f'{reason}\n{traceback.format_exc()}',
+                                            throttle_duration_sec=WARN_PERIOD)
+                if len(args) != 2:
+                    return None
+                response = args[1]             # a service's (request, response)
+                response.success, response.message = False, reason
+                for name, kind in response.get_fields_and_field_types().items():
+                    if kind == 'double':
+                        setattr(response, name, math.nan)
+                return response
+        return guarded
+
+    def warn(self, text: str) -> None:
+        """A warning, at most one per WARN_PERIOD from the same call site."""
+        self.get_logger().warning(text, throttle_duration_sec=WARN_PERIOD)
+
+    def now(self):
+        """The node clock's time, as a message."""
+        return self.get_clock().now().to_msg()
+
+
+def run(node_class: Callable[[], Node], node_name: str, schema: startup.Schema,
+        args=None) -> int:
+    """Run a node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
+    argv = sys.argv if args is None else args
+    logger = rclpy.logging.get_logger(node_name)
+    try:
+        startup.check_arguments(argv, node_name, schema)
+        rclpy.init(args=argv)
+    except (startup.StartupError, RuntimeError) as error:   # rcl's own refusals too
+        logger.fatal(f'cannot start: {error}')
+        return 2
+    node, code = None, 0
+    try:
+        node = node_class()
+        # what start-up allocated never dies: keep it out of the collector's passes,
+        # which otherwise show in the latency tail of a 1 kHz stream
+        gc.freeze()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as error:
+        if node is None and isinstance(error, (ValueError, ParameterException)):
+            logger.fatal(f'cannot start: {error}')       # invalid parameters
+            code = 2
+        elif rclpy.ok():
+            raise
+        # else SIGTERM's shutdown raced the executor, which then raises RCLError: a
+        # clean stop all the same
+    finally:
+        # the terminal and ros2 launch both send SIGINT: a second one must not land in
+        # the clean-up
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
