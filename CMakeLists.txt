@@ -13,7 +13,9 @@ find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MuscleState.msg"
+  "msg/JointTarget.msg"
   "srv/InversePressure.srv"
+  "srv/JointPressures.srv"
   "srv/PredictForce.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
@@ -28,8 +30,10 @@ endif()
 # where `ros2 run sfm_muscle muscle_node` and launch_ros look for it, with the interpreter
 # the package is built for in its first line (not whichever python comes first on PATH)
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
-configure_file(nodes/muscle_node.in ${CMAKE_CURRENT_BINARY_DIR}/muscle_node @ONLY)
-install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/muscle_node DESTINATION lib/${PROJECT_NAME})
+foreach(node muscle_node joint_node)
+  configure_file(nodes/${node}.in ${CMAKE_CURRENT_BINARY_DIR}/${node} @ONLY)
+  install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/${node} DESTINATION lib/${PROJECT_NAME})
+endforeach()
 install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
 
 if(BUILD_TESTING)

@@ -13,6 +13,7 @@ import math
 from typing import NamedTuple
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import FluidPressure
 
 from sfm_core import Equilibrium, Status
@@ -101,3 +102,27 @@ def published_force(record: Equilibrium) -> float | None:
     if status in (Status.SLACK, Status.NO_PULL):
         return 0.0
     return None
+
+
+def diagnostic_level(status: Status) -> bytes:
+    """The diagnostics level of a result's status: ERROR where nothing is published."""
+    if status in (Status.INVALID_INPUT, Status.NO_EQUILIBRIUM, Status.NOT_CONVERGED,
+                  Status.FIBRE_LIMIT):
+        return DiagnosticStatus.ERROR
+    if status in (Status.STRAIN_LIMIT, Status.UNREACHABLE):
+        return DiagnosticStatus.WARN
+    return DiagnosticStatus.OK
+
+
+def joint_angle(names, positions, joint_name: str) -> Reading | None:
+    """The angle [rad] of ``joint_name`` in a JointState's lists; None if it is not there."""
+    try:
+        index = list(names).index(joint_name)
+    except ValueError:
+        return None
+    if index >= len(positions):
+        return Reading(math.nan, f'joint_states lists {joint_name!r} without a position')
+    angle = float(positions[index])
+    if not math.isfinite(angle):
+        return Reading(angle, f'angle of {joint_name!r} = {angle} rad is not finite')
+    return Reading(angle, None)

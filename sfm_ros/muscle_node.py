@@ -250,12 +250,7 @@ class MuscleNode(ModelNode):
             if (now - time).nanoseconds * 1e-9 > timeout:
                 return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
         status = Status(int(self._last[0].status))
-        if status in (Status.INVALID_INPUT, Status.NO_EQUILIBRIUM, Status.NOT_CONVERGED,
-                      Status.FIBRE_LIMIT):
-            return DiagnosticStatus.ERROR, f'{status.label}: {status.meaning}'
-        if status is Status.STRAIN_LIMIT:
-            return DiagnosticStatus.WARN, f'{status.label}: {status.meaning}'
-        return DiagnosticStatus.OK, f'{status.label}: {status.meaning}'
+        return conversions.diagnostic_level(status), f'{status.label}: {status.meaning}'
 
 
 def main(args=None) -> int:

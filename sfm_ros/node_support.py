@@ -17,7 +17,7 @@ from typing import Callable, NamedTuple
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -34,6 +34,9 @@ SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+
+#: What ends a node: the terminal's Ctrl-C, ros2 launch, systemd and docker stop.
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 #: Seconds between two throttled warnings of the same kind.
 WARN_PERIOD = 5.0
@@ -120,19 +123,30 @@ def run(node_class: Callable[[], Node], node_name: str, schema: startup.Schema,
     """Run a node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
     argv = sys.argv if args is None else args
     logger = rclpy.logging.get_logger(node_name)
+    # SIGINT and SIGTERM wait until the node and its executor are made: a signal in
+    # between shuts the context down under rclpy's constructors (an executor without
+    # its fields, a traceback at exit). The executables block them before their first
+    # import, so that no thread takes them; here for the rest, before rclpy.init.
+    signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     try:
         startup.check_arguments(argv, node_name, schema)
         rclpy.init(args=argv)
     except (startup.StartupError, RuntimeError) as error:   # rcl's own refusals too
         logger.fatal(f'cannot start: {error}')
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
         return 2
-    node, code = None, 0
+    node, executor, code = None, None, 0
     try:
-        node = node_class()
-        # what start-up allocated never dies: keep it out of the collector's passes,
-        # which otherwise show in the latency tail of a 1 kHz stream
-        gc.freeze()
-        rclpy.spin(node)
+        try:
+            node = node_class()
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            # what start-up allocated never dies: keep it out of the collector's passes,
+            # which otherwise show in the latency tail of a 1 kHz stream
+            gc.freeze()
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:
@@ -148,6 +162,8 @@ def run(node_class: Callable[[], Node], node_name: str, schema: startup.Schema,
         # the clean-up
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -8,7 +8,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 SOURCES = ['sfm_core', 'sfm_ros', 'test', 'bench', 'setup.py', 'scripts/fix_ros_wheels.py',
-           'launch/muscle.launch.py', 'nodes/muscle_node.in']
+           'launch/muscle.launch.py', 'launch/joint.launch.py',
+           'nodes/muscle_node.in', 'nodes/joint_node.in']
 
 
 def test_flake8_and_pep257():

@@ -97,6 +97,15 @@ def test_a_callback_that_raises_does_not_end_the_node(probe, ros_context):
     assert 'Traceback' in output and output.count('fault injected by the test') >= 1
 
 
+@pytest.mark.parametrize('number', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_as_soon_as_it_is_up_ends_it_cleanly(probe, ros_context, number):
+    # its topics are up before it spins: the signal can land while rclpy makes the executor
+    node = NodeProcess('/early')
+    probe.wait_for(lambda: probe.count_publishers('/early/force') > 0, 'the node to come up')
+    code, output = node.stop(number)
+    assert code == 0 and 'Traceback' not in output, output
+
+
 @pytest.mark.parametrize('signals', [
     (signal.SIGINT,), (signal.SIGINT, signal.SIGINT), (signal.SIGINT,) * 3,
     (signal.SIGTERM,), (signal.SIGTERM, signal.SIGINT)])

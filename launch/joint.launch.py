@@ -1,0 +1,34 @@
+"""Start the joint node: ``ros2 launch sfm_muscle joint.launch.py [namespace:=...]``.
+
+Arguments:
+    namespace    namespace of the node and its relative topics (default: joint)
+    params_file  ROS 2 parameter file (default: the package's config/joint.yaml)
+    joint_name   the joint's name in joint_states (default: joint)
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    """Launch description of the joint node with its namespace and parameter file."""
+    default_params = os.path.join(get_package_share_directory('sfm_muscle'), 'config',
+                                  'joint.yaml')
+    return LaunchDescription([
+        DeclareLaunchArgument('namespace', default_value='joint',
+                              description='namespace of the node and its topics'),
+        DeclareLaunchArgument('params_file', default_value=default_params,
+                              description='ROS 2 parameter file of the joint'),
+        DeclareLaunchArgument('joint_name', default_value='joint',
+                              description="the joint's name in joint_states"),
+        Node(package='sfm_muscle', executable='joint_node', name='joint_node',
+             namespace=LaunchConfiguration('namespace'),
+             parameters=[LaunchConfiguration('params_file'),
+                         {'joint_name': LaunchConfiguration('joint_name')}],
+             output='screen', emulate_tty=True),
+    ])

@@ -1,0 +1,281 @@
+"""The ``joint_node``: an antagonistic pair of muscles on a pulley, served to ROS 2.
+
+Relative names, so that the namespace places it (``/elbow/torque`` ...):
+
+    subscriptions  joint_states (sensor_msgs/JointState; the entry ``joint_name``, rad),
+                   flexor/pressure, extensor/pressure (sensor_msgs/FluidPressure),
+                   target (sfm_muscle/JointTarget: torque [N m], stiffness [N m/rad])
+    publications   torque (std_msgs/Float64, N m), stiffness (std_msgs/Float64, N m/rad),
+                   flexor/pressure_command, extensor/pressure_command
+                   (sensor_msgs/FluidPressure), /diagnostics
+    services       joint_pressures (sfm_muscle/JointPressures)
+
+The joint's parameters (:data:`sfm_core.joint.JOINT_SPECS`) and each muscle's, nested
+as ``flexor.*`` and ``extensor.*``, are ROS parameters with descriptors; a change is
+validated as a whole by the core (:class:`sfm_core.joint.JointParameters`) and applied
+at once, or refused with the reason. Messages in, one core call, messages out.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Float64
+
+from sfm_core import PARAMETER_SPECS, Status
+from sfm_core.joint import (JOINT_FIELDS, JOINT_SPECS, MUSCLES, JointParameters,
+                            joint_forward, joint_inverse, least_co_contraction, load_joint)
+from sfm_muscle.msg import JointTarget
+from sfm_muscle.srv import JointPressures
+
+from . import conversions, startup
+from .conversions import Reading
+from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, Setting, run, spec_descriptor
+
+NODE_NAME = 'joint_node'
+
+NODE_SETTINGS = (
+    Setting('joint_name', 'joint', "the joint's name in joint_states"),
+    Setting('pressure_reference', 'absolute',
+            "how pressure readings and commands are meant: 'absolute' (FluidPressure's "
+            "definition; gauge = reading - ambient_pressure) or 'gauge'"),
+    Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
+    Setting('input_timeout', 1.0,
+            'age [s] after which an input counts as stale in the diagnostics', 1e-3, 3600.0),
+)
+
+
+def joint_from_flat(values) -> JointParameters:
+    """The joint from ROS parameter names (``pulley_radius``, ``flexor.fibre_area`` ...).
+
+    Raises
+    ------
+    ValueError
+        For an invalid value or set, as :class:`JointParameters` says.
+    """
+    nested = {name: values[name] for name in JOINT_FIELDS}
+    for muscle in MUSCLES:
+        nested[muscle] = {spec.name: values[f'{muscle}.{spec.name}']
+                          for spec in PARAMETER_SPECS}
+    return JointParameters.from_mapping(nested)
+
+
+#: The start-up check's view of the parameters (sfm_ros.startup).
+SCHEMA = startup.Schema(
+    types={**startup.model_types(JOINT_SPECS),
+           **startup.model_types(PARAMETER_SPECS, 'flexor.'),
+           **startup.model_types(PARAMETER_SPECS, 'extensor.'),
+           **{setting.name: type(setting.default) for setting in NODE_SETTINGS}},
+    required=[*JOINT_FIELDS, *(f'{m}.{s.name}' for m in MUSCLES for s in PARAMETER_SPECS)],
+    build=joint_from_flat)
+
+
+class JointNode(ModelNode):
+    """Torque and stiffness from the angle and two pressures; pressures for a target."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, NODE_SETTINGS, **kwargs)
+        prototype = load_joint().as_dict()
+        for spec in JOINT_SPECS:
+            self.declare_parameter(spec.name, prototype[spec.name], spec_descriptor(spec))
+        for muscle in MUSCLES:
+            for spec in PARAMETER_SPECS:
+                self.declare_parameter(f'{muscle}.{spec.name}', prototype[muscle][spec.name],
+                                       spec_descriptor(spec, f'{muscle}: '))
+        self._apply_parameters(())
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._angle: Reading | None = None
+        self._pressures: dict[str, Reading] = {}
+        self._times = {}           # input name -> time of its latest message
+        self._last = None          # the latest JointState of sfm_core, for diagnostics
+
+        self._torque_pub = self.create_publisher(Float64, 'torque', OUTPUT_QOS)
+        self._stiffness_pub = self.create_publisher(Float64, 'stiffness', OUTPUT_QOS)
+        self._command_pubs = {m: self.create_publisher(FluidPressure, f'{m}/pressure_command',
+                                                       OUTPUT_QOS) for m in MUSCLES}
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        guarded = self.guarded
+        self.create_subscription(JointState, 'joint_states', guarded(self._on_joint_states),
+                                 SENSOR_QOS)
+        for muscle in MUSCLES:
+            self.create_subscription(FluidPressure, f'{muscle}/pressure', guarded(
+                lambda message, muscle=muscle: self._on_pressure(muscle, message)),
+                SENSOR_QOS)
+        self.create_subscription(JointTarget, 'target', guarded(self._on_target), SENSOR_QOS)
+        self.create_service(JointPressures, 'joint_pressures', guarded(self._joint_pressures))
+        self.create_timer(1.0, guarded(self._publish_diagnostics))
+        self.get_logger().info(
+            f'serving the joint {self._settings["joint_name"]!r} (r = '
+            f'{self._joint.pulley_radius} m, pressure reference: '
+            f'{self._settings["pressure_reference"]})')
+
+    # -- parameters --------------------------------------------------------------------
+
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        """Accept a change only if the whole resulting parameter set is valid."""
+        values = {name: self.get_parameter(name).value for name in SCHEMA.required}
+        values.update({p.name: p.value for p in parameters})
+        reference = values.get('pressure_reference')
+        try:
+            if reference is not None and reference not in conversions.PRESSURE_REFERENCES:
+                raise ValueError(f"pressure_reference = {reference!r}: expected one of "
+                                 f"{', '.join(conversions.PRESSURE_REFERENCES)}")
+            joint_from_flat(values)
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        self._joint = joint_from_flat(
+            {name: self.get_parameter(name).value for name in SCHEMA.required})
+        self._settings = {s.name: self.get_parameter(s.name).value for s in NODE_SETTINGS}
+        if parameters:
+            self.get_logger().info('parameters set: ' + ', '.join(
+                f'{p.name} = {p.value}' for p in parameters))
+
+    # -- topics ------------------------------------------------------------------------
+
+    def _on_joint_states(self, message: JointState) -> None:
+        angle = conversions.joint_angle(message.name, message.position,
+                                        self._settings['joint_name'])
+        if angle is None:
+            return                     # a message of other joints
+        self._angle = angle
+        self._input_arrived('angle')
+
+    def _on_pressure(self, muscle: str, message: FluidPressure) -> None:
+        self._pressures[muscle] = conversions.gauge_pressure(
+            message.fluid_pressure, self._settings['pressure_reference'],
+            self._settings['ambient_pressure'])
+        self._input_arrived(f'{muscle}/pressure')
+
+    def _input_arrived(self, name: str) -> None:
+        """With all three inputs known: torque and stiffness, where they are defined."""
+        self._times[name] = self.get_clock().now()
+        if self._angle is None or len(self._pressures) < len(MUSCLES):
+            return
+        readings = (self._angle, *(self._pressures[m] for m in MUSCLES))
+        error = next((r.error for r in readings if r.error), None)
+        if error:
+            self.warn(error)
+            self._last = None, error
+            return
+        state = joint_forward(self._joint, *(r.value for r in readings))
+        self._last, self._fault = (state, None), None
+        if state.status in (Status.OK, Status.STRAIN_LIMIT):
+            self._torque_pub.publish(Float64(data=state.torque))
+            self._stiffness_pub.publish(Float64(data=state.stiffness))
+        else:
+            self.warn(f'{_explain(self._joint, state)} (angle {state.angle:g} rad, '
+                      f'pressures {state.flexor_pressure:g}, {state.extensor_pressure:g} Pa)')
+
+    def _on_target(self, message: JointTarget) -> None:
+        state, error = self._solve(math.nan, message.torque, message.stiffness)
+        if error:
+            self.warn(f'target ({message.torque} N m, {message.stiffness} N m/rad): {error}')
+            return
+        stamp = message.header.stamp
+        if stamp.sec == 0 and stamp.nanosec == 0:
+            stamp = self.now()
+        for muscle, pressure in zip(MUSCLES, (state.flexor_pressure, state.extensor_pressure)):
+            self._command_pubs[muscle].publish(conversions.pressure_message(
+                pressure, self._settings['pressure_reference'],
+                self._settings['ambient_pressure'], stamp))
+
+    # -- services ----------------------------------------------------------------------
+
+    def _solve(self, angle: float, torque: float, stiffness: float):
+        """The inverse behind the service and the stream: ``(JointState, error)``."""
+        if not math.isfinite(angle):
+            if self._angle is None:
+                return None, 'no angle given and none measured yet on joint_states'
+            if self._angle.error:
+                return None, self._angle.error
+            angle = self._angle.value
+        if math.isnan(stiffness):
+            state = least_co_contraction(self._joint, angle, torque)
+        else:
+            state = joint_inverse(self._joint, angle, torque, stiffness)
+        if state.status not in (Status.OK, Status.STRAIN_LIMIT):
+            return state, _explain(self._joint, state)
+        return state, None
+
+    def _joint_pressures(self, request, response):
+        state, error = self._solve(request.angle, request.torque, request.stiffness)
+        response.success = error is None
+        response.message = error or state.status.label
+        response.status = 'invalid_input' if state is None else state.status.label
+        fields = ('flexor_pressure', 'extensor_pressure', 'reachable_torque',
+                  'reachable_stiffness')
+        for name in fields:
+            setattr(response, name, math.nan if state is None else float(getattr(state, name)))
+        return response
+
+    # -- diagnostics -------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        level, message = self._diagnosis()
+        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
+                                  message=message, hardware_id='sfm_muscle')
+        state = self._last[0] if self._last is not None else None
+        if state is not None:
+            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
+                ('angle [rad]', state.angle), ('torque [N m]', state.torque),
+                ('stiffness [N m/rad]', state.stiffness),
+                ('flexor pressure [Pa]', state.flexor_pressure),
+                ('extensor pressure [Pa]', state.extensor_pressure),
+                ('status', state.status.label))]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.now()
+        self._diagnostics_pub.publish(array)
+
+    def _diagnosis(self):
+        if self._fault is not None:
+            return DiagnosticStatus.ERROR, self._fault
+        if self._last is None:
+            return DiagnosticStatus.WARN, 'waiting for joint_states and both pressures'
+        state, error = self._last
+        if error:
+            return DiagnosticStatus.ERROR, error
+        timeout = self._settings['input_timeout']
+        now = self.get_clock().now()
+        for name, time in self._times.items():
+            if (now - time).nanoseconds * 1e-9 > timeout:
+                return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
+        return conversions.diagnostic_level(state.status), _explain(self._joint, state)
+
+
+def _explain(joint: JointParameters, state) -> str:
+    """The status of a joint state in words, with the muscle it comes from."""
+    status = state.status
+    text = f'{status.label}: {status.meaning}'
+    if status is Status.UNREACHABLE:
+        nearest = [f'{state.reachable_torque:g} N m']
+        if math.isfinite(state.reachable_stiffness):
+            nearest.append(f'{state.reachable_stiffness:g} N m/rad')
+        return f'{text}; nearest reachable: {", ".join(nearest)}'
+    if status is Status.INVALID_INPUT:
+        if not joint.min_angle <= state.angle <= joint.max_angle:
+            text += (f'; angle {state.angle:g} rad is outside [{joint.min_angle:g}, '
+                     f'{joint.max_angle:g}]')
+        return text
+    # the muscle whose equilibrium sets the joint's status
+    for muscle, record in zip(MUSCLES, (state.flexor, state.extensor)):
+        if record.status is status and status is not Status.OK:
+            return f'{text} ({muscle})'
+    return text
+
+
+def main(args=None) -> int:
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
+    return run(JointNode, NODE_NAME, SCHEMA, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
