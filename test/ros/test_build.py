@@ -41,8 +41,12 @@ def run(command, cwd):
 def installed_files(prefix: Path):
     return {
         'executable': prefix / 'lib' / 'sfm_muscle' / 'muscle_node',
+        'joint executable': prefix / 'lib' / 'sfm_muscle' / 'joint_node',
         'config': prefix / 'share' / 'sfm_muscle' / 'config' / 'prototype.yaml',
+        'joint config': prefix / 'share' / 'sfm_muscle' / 'config' / 'joint.yaml',
         'launch': prefix / 'share' / 'sfm_muscle' / 'launch' / 'muscle.launch.py',
+        'joint launch': prefix / 'share' / 'sfm_muscle' / 'launch' / 'joint.launch.py',
+        'joint interface': prefix / 'share' / 'sfm_muscle' / 'srv' / 'JointPressures.srv',
         'package.xml': prefix / 'share' / 'sfm_muscle' / 'package.xml',
         'ament index': prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
         / 'sfm_muscle',
@@ -64,8 +68,9 @@ def test_cmake_configures_builds_and_installs(tmp_path):
     for package in ('sfm_core', 'sfm_ros', 'sfm_muscle'):
         assert (site / package / '__init__.py').exists(), package
     # the node runs with the interpreter it was built for, whatever comes first on PATH
-    executable = installed_files(prefix)['executable']
-    assert executable.read_text().splitlines()[0] == f'#!{sys.executable}'
+    for name in ('executable', 'joint executable'):
+        executable = installed_files(prefix)[name]
+        assert executable.read_text().splitlines()[0] == f'#!{sys.executable}'
 
 
 def test_message_status_codes_are_the_cores():
