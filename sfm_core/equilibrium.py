@@ -37,9 +37,8 @@ import numpy as np
 
 from .params import ModelConstants, MuscleParameters
 
-# Below this angle the shape functions come from their Taylor series: the closed forms
-# lose about 2 log10(1/phi) digits to cancellation there; the series (to phi^15) are
-# exact to rounding below it.
+# Below this angle the shape functions are their Taylor series (to phi^15, exact to
+# rounding there): the closed forms lose about 2 log10(1/phi) digits to cancellation.
 SMALL_ANGLE = 0.25
 
 
@@ -163,15 +162,16 @@ def state(c: ModelConstants, pressure: float, length: float, phi: float) -> Stat
                  volume)
 
 
-def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: float):
+def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: float,
+                        point=None):
     """``(dF/dl [N/m], dF/dp [N/Pa])`` at an equilibrium, by the implicit function theorem.
 
     On the curve p = M / P fixes phi, so dphi/dp = 1 / (dp/dphi) and dphi/dl =
     -(dp/dl) / (dp/dphi); the chain rule through F = N T(phi, l) - p pi r_max(phi, l)^2
-    gives the rest.
+    gives the rest. ``point``: the curve point there, if the caller has it.
     """
     a, d, b_minus_1, _, _, sin_phi, cos_phi = shape_functions(phi)
-    point = curve_point(c, length, phi)
+    point = curve_point(c, length, phi, False) if point is None else point
     quarter_length = 0.25 * length
     # dM/dl and dP/dl at constant phi, from M = (l k / 4) a + K_r b + S Ef Af (phi / l0
     # - sin phi / l) and P = (l / 4) d + r0

@@ -18,14 +18,17 @@ threshold pressure) goes slack: it adds neither force nor stiffness.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from pathlib import Path
 from typing import Any, Mapping, NamedTuple
 
-from .equilibrium import curve_point, fibre_strain, shape_functions
+import numpy as np
+
+from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
 from .params import MuscleParameters, ParameterSpec, check_value, read_parameter_section
 from .results import Equilibrium, Status
-from .solve import solve_force, solve_pressure, stiffness
+from .solve import equilibrium_at, solve_force, solve_pressure, stiffness
 
 #: Iterations of the co-contraction search before it gives up (NOT_CONVERGED).
 MAX_ITERATIONS = 100
@@ -33,6 +36,7 @@ MAX_ITERATIONS = 100
 #: monotonically along it.
 _SAMPLES = 16
 _TOLERANCE = 1e-12
+_HALF_PI = 0.5 * math.pi
 
 
 #: The joint's own parameters, beside its two muscles' (``flexor.*``, ``extensor.*``).
@@ -170,7 +174,8 @@ class JointState(NamedTuple):
     ----------
     angle : float [rad]
     torque : float [N m]
-        tau = r (F1 - F2), positive in flexion.
+        tau = r (F1 - F2), positive in flexion. NaN, as the stiffness, where the
+        status is neither OK nor STRAIN_LIMIT.
     stiffness : float [N m/rad]
         K = r^2 (k1 + k2).
     flexor_pressure, extensor_pressure : float [Pa]
@@ -196,6 +201,42 @@ class JointState(NamedTuple):
     reachable_torque: float
     reachable_stiffness: float
     status: Status
+
+
+def _over_arrays(solve):
+    """``solve`` (of floats) over broadcast arrays of its arguments after the joint.
+
+    The joint's solves compose several muscle solves and branch on their statuses, so
+    arrays are served point by point: a JointState of arrays comes back, its records
+    Equilibrium of arrays, its statuses int8 arrays (as the core's array solves).
+    TypeError for arguments that are not numbers.
+    """
+    @functools.wraps(solve)
+    def over_arrays(joint, *values, **options):
+        if all(type(value) is float for value in values):
+            return solve(joint, *values, **options)
+        for value in values:
+            if isinstance(value, (str, bytes)) or value is None:
+                raise TypeError(f'expected a number or an array of numbers, got {value!r}')
+        arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
+        if arrays[0].ndim == 0:
+            return solve(joint, *(float(a) for a in arrays), **options)
+        shape = arrays[0].shape
+        states = [solve(joint, *point, **options)
+                  for point in zip(*(a.ravel().tolist() for a in arrays))]
+
+        def stacked(column, kind=float):
+            return np.array(column, dtype=kind).reshape(shape)
+
+        fields = list(zip(*states))
+        for index, name in enumerate(JointState._fields):
+            if name in ('flexor', 'extensor'):
+                *numbers, status = zip(*fields[index])
+                fields[index] = Equilibrium(*map(stacked, numbers), stacked(status, np.int8))
+            else:
+                fields[index] = stacked(fields[index], np.int8 if name == 'status' else float)
+        return JointState(*fields)
+    return over_arrays
 
 
 class _Muscle(NamedTuple):
@@ -229,37 +270,48 @@ def _state(joint, angle, p1, p2, m1, m2, target=None) -> JointState:
         if code is Status.STRAIN_LIMIT:
             status = code
     torque, stiff = r * (m1.force - m2.force), r * r * (m1.stiffness + m2.stiffness)
+    if status not in (Status.OK, Status.STRAIN_LIMIT):
+        torque = stiff = math.nan       # as the core's records: no values without a state
     reachable = target if target is not None else (torque, stiff)
     return JointState(angle, torque, stiff, p1, p2, m1.record, m2.record, *reachable, status)
 
 
-def joint_forward(joint: JointParameters, angle: float, flexor_pressure: float,
-                  extensor_pressure: float) -> JointState:
-    """Torque and stiffness at an angle [rad] and two gauge pressures [Pa]."""
+@_over_arrays
+def joint_forward(joint: JointParameters, angle, flexor_pressure,
+                  extensor_pressure) -> JointState:
+    """Torque and stiffness at an angle [rad] and two gauge pressures [Pa] (or arrays)."""
     l1, l2 = joint.lengths(angle)
     m1 = _pull(joint.flexor, solve_force(joint.flexor, flexor_pressure, l1))
     m2 = _pull(joint.extensor, solve_force(joint.extensor, extensor_pressure, l2))
     state = _state(joint, angle, flexor_pressure, extensor_pressure, m1, m2)
     if not (math.isfinite(angle) and joint.min_angle <= angle <= joint.max_angle):
-        return state._replace(status=Status.INVALID_INPUT)
+        return state._replace(torque=math.nan, stiffness=math.nan, reachable_torque=math.nan,
+                              reachable_stiffness=math.nan, status=Status.INVALID_INPUT)
     return state
 
 
-def joint_inverse(joint: JointParameters, angle: float, torque: float,
-                  stiffness_target: float) -> JointState:
+@_over_arrays
+def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> JointState:
     """The two pressures that give ``torque`` [N m] and ``stiffness_target`` [N m/rad].
 
+    At ``angle`` [rad]; each argument a float or an array (broadcast together).
+
     Along the co-contraction of the torque (the flexor's pull F1, the extensor's
-    F1 - tau / r, each muscle's pressure by its inverse solve) the stiffness need not
-    rise all the way (a muscle contracted far stiffens less as its pressure grows): the
-    range is sampled, and the least co-contraction that gives the target is found in
-    the first sampled interval that brackets it, by a bracketed secant iteration.
+    F1 - tau / r) the stiffness need not rise all the way (a muscle contracted far
+    stiffens less as its pressure grows): the answer is the least co-contraction that
+    gives the target. Newton on both muscles' wall angles finds it where both pull and
+    the stiffness rises through the target; otherwise the range is sampled (each
+    muscle's pressure by its inverse solve), and the first sampled interval that
+    brackets the target is searched by a bracketed secant iteration.
     Where the target is outside what pressures in [0, max_pressure] give, the state is
     UNREACHABLE with NaN pressures and the nearest reachable (torque, stiffness).
     """
     if not all(math.isfinite(v) for v in (angle, torque, stiffness_target)) or not (
             joint.min_angle <= angle <= joint.max_angle):
         return _unusable(joint, angle, Status.INVALID_INPUT)
+    state = _newton(joint, angle, torque, stiffness_target)
+    if state is not None:
+        return state
     span = _torque_span(joint, angle)
     if span is None:
         return _unusable(joint, angle, Status.UNREACHABLE)
@@ -303,8 +355,9 @@ def _unreachable(joint, angle, torque, stiff) -> JointState:
     return state._replace(reachable_torque=torque, reachable_stiffness=stiff)
 
 
-def least_co_contraction(joint: JointParameters, angle: float, torque: float,
-                         min_pressure: float = 0.0) -> JointState:
+@_over_arrays
+def least_co_contraction(joint: JointParameters, angle, torque,
+                         min_pressure=0.0) -> JointState:
     """The torque with the least co-contraction: the antagonist at ``min_pressure``.
 
     The muscle that pulls against the torque gets ``min_pressure`` [Pa] (its pull there,
@@ -344,13 +397,23 @@ def _unusable(joint, angle, status) -> JointState:
 def _strongest_pressure(params: MuscleParameters, length: float, bound: float) -> float:
     """The highest pressure up to ``bound`` [Pa] at which the fibres stay in their limit.
 
-    Their strain l phi / (l0 sin phi) - 1 rises with phi, and phi with the pressure on
-    the physical branch: the limit is one angle (Newton on the convex b = phi / sin phi
-    from the left), whose pressure is the equilibrium curve's there.
+    The fibre strain rises with phi, and phi with the pressure on the physical branch:
+    the limit is one angle, whose pressure is the equilibrium curve's there.
     """
     if solve_force(params, bound, length).status is not Status.FIBRE_LIMIT:
         return bound
     c = params.constants
+    phi = _fibre_limit_angle(c, length)
+    # a hair below the limit, so that the record there is not FIBRE_LIMIT by rounding
+    return min(bound, curve_point(c, length, phi, False).pressure * (1.0 - 1e-12))
+
+
+def _fibre_limit_angle(c, length: float) -> float:
+    """The wall angle [rad] (at most pi / 2) where the fibres reach their strain limit.
+
+    Their strain l phi / (l0 sin phi) - 1 rises with phi: Newton on the convex
+    b = phi / sin phi from the left.
+    """
     phi = 0.0 if length >= c.initial_length else math.sqrt(
         6.0 * (1.0 - length / c.initial_length))
     for _ in range(MAX_ITERATIONS):
@@ -360,8 +423,7 @@ def _strongest_pressure(params: MuscleParameters, length: float, bound: float) -
         phi = min(phi - step, 0.5 * math.pi)
         if abs(step) <= _TOLERANCE * phi:
             break
-    # a hair below the limit, so that the record there is not FIBRE_LIMIT by rounding
-    return min(bound, curve_point(c, length, phi, False).pressure * (1.0 - 1e-12))
+    return phi
 
 
 def _strongest(joint, angle):
@@ -434,3 +496,95 @@ def _co_contraction_search(joint, angle, torque, target, ends):
             a, fa = b, fb
         b, fb = x, fx
     return state._replace(status=Status.NOT_CONVERGED)
+
+
+def _newton(joint, angle, torque, target):
+    """The state for (``torque``, ``target``) by Newton on the muscles' wall angles, or None.
+
+    Along its equilibrium curve each muscle's pull F_i and stiffness k_i depend on its
+    wall angle phi_i alone (eq. 4 gives the pressure), so the joint's equations
+
+        F1(phi1) - F2(phi2) = tau / r,    k1(phi1) + k2(phi2) = K / r^2
+
+    are two in (phi1, phi2), with no inner solve. dk_i/dphi_i comes from a forward
+    difference first, then from the last two iterates (secant). The start is 0.3 of the
+    way from where each muscle's fibres tighten to (about) where they reach their
+    limit. None where it does not settle with both muscles pulling on their physical
+    branches within the pressure bound, or where the stiffness falls along the
+    co-contraction there (a lesser co-contraction may give the target too): the
+    sampled search decides then.
+    """
+    r = joint.pulley_radius
+    c1, c2 = joint.flexor.constants, joint.extensor.constants
+    l1, l2 = joint.lengths(angle)
+    x1, x2 = _newton_start(c1, l1), _newton_start(c2, l2)
+    torque_pull, stiffness_sum = torque / r, target / (r * r)
+    q1, k1 = _branch_point(c1, l1, x1)
+    q2, k2 = _branch_point(c2, l2, x2)
+    # the first slopes of k by a forward difference
+    h1, h2 = 1e-7 * x1, 1e-7 * x2
+    slope1 = (_branch_point(c1, l1, x1 + h1, False)[1] - k1) / h1
+    slope2 = (_branch_point(c2, l2, x2 + h2, False)[1] - k2) / h2
+    for _ in range(MAX_ITERATIONS):
+        g1, g2 = q1.force - q2.force - torque_pull, k1 + k2 - stiffness_sum
+        a, b = q1.force_slope, -q2.force_slope
+        determinant = a * slope2 - b * slope1
+        if not (determinant != 0.0 and math.isfinite(determinant)):
+            return None
+        step1 = (slope2 * g1 - b * g2) / determinant
+        step2 = (a * g2 - slope1 * g1) / determinant
+        # halved until both angles stay inside (0, pi / 2)
+        scale = 1.0
+        while not (0.0 < x1 - scale * step1 < _HALF_PI and 0.0 < x2 - scale * step2 < _HALF_PI):
+            scale *= 0.5
+            if scale < 1e-6:
+                return None
+        new1, new2 = x1 - scale * step1, x2 - scale * step2
+        p1, new_k1 = _branch_point(c1, l1, new1)
+        p2, new_k2 = _branch_point(c2, l2, new2)
+        if new1 != x1:
+            slope1 = (new_k1 - k1) / (new1 - x1)
+        if new2 != x2:
+            slope2 = (new_k2 - k2) / (new2 - x2)
+        x1, x2, q1, q2, k1, k2 = new1, new2, p1, p2, new_k1, new_k2
+        # a step this small leaves an error far below rounding (the last was ~1e-3 of it)
+        if abs(step1) <= 1e-9 * x1 and abs(step2) <= 1e-9 * x2:
+            return _newton_state(joint, angle, (x1, x2), (q1, q2), (k1, k2),
+                                 (slope1, slope2))
+    return None
+
+
+def _newton_start(c, length: float) -> float:
+    """0.3 of the way from where the fibres tighten to about where they reach their limit.
+
+    Both ends from the fibre strain's series (l / l0) (1 + phi^2 / 6) - 1.
+    """
+    tight, limit = (math.sqrt(6.0 * max(strain * c.initial_length / length - 1.0, 0.0))
+                    for strain in (1.0, 1.0 + c.max_fibre_strain))
+    return tight + 0.3 * (min(limit, _HALF_PI) - tight)
+
+
+def _branch_point(c, length: float, phi: float, with_force: bool = True):
+    """``(curve point, k)``: the equilibrium curve at ``phi`` and dF/dl [N/m] there."""
+    point = curve_point(c, length, phi, with_force)
+    return point, force_sensitivities(c, point.pressure, length, phi, point)[0]
+
+
+def _newton_state(joint, angle, x, points, k, slopes):
+    """The converged Newton point as a JointState, or None where it is not the answer."""
+    muscles = (joint.flexor, joint.extensor)
+    for params, q in zip(muscles, points):
+        if not (q.force > 0.0 and q.pressure_slope > 0.0
+                and params.constants.inflation_pressure < q.pressure <= joint.max_pressure):
+            return None
+    # the stiffness along the co-contraction (dphi2/dphi1 = F1' / F2') must rise
+    if not (points[1].force_slope > 0.0 and slopes[0] + slopes[1] * points[0].force_slope
+            / points[1].force_slope > 0.0):
+        return None
+    pulls = []
+    for params, length, phi, k_i in zip(muscles, joint.lengths(angle), x, k):
+        record = equilibrium_at(params, length, phi)
+        if not record.status.pulls:
+            return None
+        pulls.append(_Muscle(record.force, k_i, record))
+    return _state(joint, angle, points[0].pressure, points[1].pressure, *pulls)

@@ -62,19 +62,15 @@ _FOUND, _NONE, _FAILED = 0, 1, 2
 # ------------------------------------------------------------------------------------
 
 def _halley(step, bend):
-    """Newton's step corrected by G''/G' (``bend``, from the last two iterates).
-
-    A correction outside a factor 2 is not trusted: the plain step is taken then.
-    """
+    """Newton's step corrected by G''/G' (``bend``, from the last two iterates), if by < 2x."""
     factor = 1.0 - 0.5 * step * bend
     return step / factor if 0.5 < factor < 2.0 else step
 
 
 def _converged(step, x, curvature):
-    """True when a Newton step ``step`` from ``x`` leaves an error below the tolerance.
+    """True when a Newton step from ``x`` leaves an error below the tolerance.
 
-    The error after the step is about curvature / 2 * step^2 (quadratic convergence);
-    the estimate is trusted for steps already below 1e-6 x, where it is local.
+    The error after it is about curvature / 2 * step^2, trusted for steps below 1e-6 x.
     """
     size = abs(step)
     return size <= _TOLERANCE * x + _ANGLE_FLOOR or (
@@ -406,12 +402,7 @@ def solve_force(params: MuscleParameters, pressure, length) -> Equilibrium:
         ``force`` is the pull F [N]. Where ``status`` has no equilibrium (see
         :class:`Status`) the values are NaN. Non-finite inputs and ``length <= 0``
         give INVALID_INPUT (no exception), so one bad point of an array does not spoil
-        the others.
-
-    Raises
-    ------
-    TypeError, ValueError
-        For inputs that are not numbers.
+        the others. TypeError for inputs that are not numbers.
     """
     scalars = _scalars(pressure, length)
     if scalars is not None:
@@ -446,6 +437,17 @@ def solve_pressure(params: MuscleParameters, force, length,
     if scalars is not None:
         return _scalar_record(inverse_kernel(params.constants, *scalars))
     return _run('inverse_loop', params, force, length, max_pressure)
+
+
+def equilibrium_at(params: MuscleParameters, length: float, phi: float) -> Equilibrium:
+    """The equilibrium of ``length`` [m] (a float) whose wall's half-angle is ``phi`` [rad].
+
+    At the pressure of the equilibrium curve there; INVALID_INPUT outside (0, pi / 2].
+    """
+    c = params.constants
+    status = _precheck(c, length) if 0.0 < phi <= _HALF_PI else _INVALID_INPUT
+    pressure = curve_point(c, length, phi, False).pressure if status == _OK else _NAN
+    return _scalar_record(_record(c, pressure, length, phi, status))
 
 
 def threshold_pressure(params: MuscleParameters, length, max_pressure=DEFAULT_MAX_PRESSURE):
