@@ -36,6 +36,8 @@ MAX_ITERATIONS = 100
 #: monotonically along it.
 _SAMPLES = 16
 _TOLERANCE = 1e-12
+#: Newton steps before the inverse falls back to the sampled search (it takes 5-7).
+_NEWTON_ITERATIONS = 30
 _HALF_PI = 0.5 * math.pi
 
 
@@ -403,27 +405,29 @@ def _strongest_pressure(params: MuscleParameters, length: float, bound: float) -
     if solve_force(params, bound, length).status is not Status.FIBRE_LIMIT:
         return bound
     c = params.constants
-    phi = _fibre_limit_angle(c, length)
+    phi = _strain_angle(c, length, c.max_fibre_strain)
     # a hair below the limit, so that the record there is not FIBRE_LIMIT by rounding
     return min(bound, curve_point(c, length, phi, False).pressure * (1.0 - 1e-12))
 
 
-def _fibre_limit_angle(c, length: float) -> float:
-    """The wall angle [rad] (at most pi / 2) where the fibres reach their strain limit.
+def _strain_angle(c, length: float, strain: float) -> float:
+    """The wall angle [rad] (in [0, pi / 2]) at which the fibre strain is ``strain`` [1].
 
-    Their strain l phi / (l0 sin phi) - 1 rises with phi: Newton on the convex
-    b = phi / sin phi from the left.
+    The strain (l / l0) b - 1, b = phi / sin phi, rises with phi; b is convex, so Newton
+    from the series root (l / l0) (1 + phi^2 / 6) - 1 = strain, which lies right of
+    the root, falls to it. 0 where even the straight tube's fibres are strained more.
     """
-    phi = 0.0 if length >= c.initial_length else math.sqrt(
-        6.0 * (1.0 - length / c.initial_length))
+    phi = min(math.sqrt(6.0 * max((1.0 + strain) * c.initial_length / length - 1.0, 0.0)),
+              _HALF_PI)
     for _ in range(MAX_ITERATIONS):
-        a, _, b_minus_1, _, _, _, _ = shape_functions(max(phi, 1e-9))
-        step = ((fibre_strain(c, length, b_minus_1) - c.max_fibre_strain)
-                / (length / c.initial_length * a))
-        phi = min(phi - step, 0.5 * math.pi)
+        if phi <= 0.0:
+            return 0.0
+        a, _, b_minus_1, _, _, _, _ = shape_functions(phi)
+        step = (fibre_strain(c, length, b_minus_1) - strain) / (length / c.initial_length * a)
+        phi = min(phi - step, _HALF_PI)
         if abs(step) <= _TOLERANCE * phi:
             break
-    return phi
+    return max(phi, 0.0)
 
 
 def _strongest(joint, angle):
@@ -507,17 +511,15 @@ def _newton(joint, angle, torque, target):
         F1(phi1) - F2(phi2) = tau / r,    k1(phi1) + k2(phi2) = K / r^2
 
     are two in (phi1, phi2), with no inner solve. dk_i/dphi_i comes from a forward
-    difference first, then from the last two iterates (secant). The start is 0.3 of the
-    way from where each muscle's fibres tighten to (about) where they reach their
-    limit. None where it does not settle with both muscles pulling on their physical
-    branches within the pressure bound, or where the stiffness falls along the
-    co-contraction there (a lesser co-contraction may give the target too): the
-    sampled search decides then.
+    difference first, then from the last two iterates (secant); each angle starts and
+    stays where its fibres are taut (:func:`_newton_start`). None where it does not
+    settle, within _NEWTON_ITERATIONS, with both muscles pulling on their physical
+    branches within the pressure bound: the sampled search decides then.
     """
     r = joint.pulley_radius
     c1, c2 = joint.flexor.constants, joint.extensor.constants
     l1, l2 = joint.lengths(angle)
-    x1, x2 = _newton_start(c1, l1), _newton_start(c2, l2)
+    (lo1, x1), (lo2, x2) = _newton_start(c1, l1), _newton_start(c2, l2)
     torque_pull, stiffness_sum = torque / r, target / (r * r)
     q1, k1 = _branch_point(c1, l1, x1)
     q2, k2 = _branch_point(c2, l2, x2)
@@ -525,7 +527,7 @@ def _newton(joint, angle, torque, target):
     h1, h2 = 1e-7 * x1, 1e-7 * x2
     slope1 = (_branch_point(c1, l1, x1 + h1, False)[1] - k1) / h1
     slope2 = (_branch_point(c2, l2, x2 + h2, False)[1] - k2) / h2
-    for _ in range(MAX_ITERATIONS):
+    for _ in range(_NEWTON_ITERATIONS):
         g1, g2 = q1.force - q2.force - torque_pull, k1 + k2 - stiffness_sum
         a, b = q1.force_slope, -q2.force_slope
         determinant = a * slope2 - b * slope1
@@ -533,13 +535,9 @@ def _newton(joint, angle, torque, target):
             return None
         step1 = (slope2 * g1 - b * g2) / determinant
         step2 = (a * g2 - slope1 * g1) / determinant
-        # halved until both angles stay inside (0, pi / 2)
-        scale = 1.0
-        while not (0.0 < x1 - scale * step1 < _HALF_PI and 0.0 < x2 - scale * step2 < _HALF_PI):
-            scale *= 0.5
-            if scale < 1e-6:
-                return None
-        new1, new2 = x1 - scale * step1, x2 - scale * step2
+        # kept where the fibres are taut (below, the curve is not the muscle's)
+        new1 = min(max(x1 - step1, lo1), _HALF_PI)
+        new2 = min(max(x2 - step2, lo2), _HALF_PI)
         p1, new_k1 = _branch_point(c1, l1, new1)
         p2, new_k2 = _branch_point(c2, l2, new2)
         if new1 != x1:
@@ -554,14 +552,19 @@ def _newton(joint, angle, torque, target):
     return None
 
 
-def _newton_start(c, length: float) -> float:
-    """0.3 of the way from where the fibres tighten to about where they reach their limit.
+def _newton_start(c, length: float):
+    """``(lowest, first)`` wall angle [rad] of the Newton search of one muscle.
 
-    Both ends from the fibre strain's series (l / l0) (1 + phi^2 / 6) - 1.
+    The lowest is where its fibres tighten, from the series of solve's start (below the
+    exact angle by at most 7e-4 at 10 % contraction); the first is 0.3 of the way from
+    there to about where the fibres reach their limit, from the strain's series
+    (l / l0) (1 + phi^2 / 6) - 1.
     """
-    tight, limit = (math.sqrt(6.0 * max(strain * c.initial_length / length - 1.0, 0.0))
-                    for strain in (1.0, 1.0 + c.max_fibre_strain))
-    return tight + 0.3 * (min(limit, _HALF_PI) - tight)
+    contraction = max((c.initial_length - length) / c.initial_length, 0.0)
+    lowest = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
+    limit = math.sqrt(6.0 * max((1.0 + c.max_fibre_strain) * c.initial_length / length
+                                - 1.0, 0.0))
+    return lowest, lowest + 0.3 * max(min(limit, _HALF_PI) - lowest, 0.0)
 
 
 def _branch_point(c, length: float, phi: float, with_force: bool = True):
@@ -577,10 +580,6 @@ def _newton_state(joint, angle, x, points, k, slopes):
         if not (q.force > 0.0 and q.pressure_slope > 0.0
                 and params.constants.inflation_pressure < q.pressure <= joint.max_pressure):
             return None
-    # the stiffness along the co-contraction (dphi2/dphi1 = F1' / F2') must rise
-    if not (points[1].force_slope > 0.0 and slopes[0] + slopes[1] * points[0].force_slope
-            / points[1].force_slope > 0.0):
-        return None
     pulls = []
     for params, length, phi, k_i in zip(muscles, joint.lengths(angle), x, k):
         record = equilibrium_at(params, length, phi)

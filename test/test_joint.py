@@ -106,3 +106,57 @@ def test_bad_inputs(joint, prototype):
         values.update(changes)
         with pytest.raises(ValueError, match=fragment):
             JointParameters(**values)
+
+
+def _round_trip(joint, angle, p1, p2):
+    """The inverse of the forward state at (angle, p1, p2), checked against it."""
+    target = joint_forward(joint, angle, p1, p2)
+    if not target.status.pulls:
+        return None
+    state = joint_inverse(joint, angle, target.torque, target.stiffness)
+    assert state.status.pulls, (angle, p1, p2, state.status)
+    assert 0.0 <= state.flexor_pressure <= joint.max_pressure
+    assert 0.0 <= state.extensor_pressure <= joint.max_pressure
+    forward = joint_forward(joint, angle, state.flexor_pressure, state.extensor_pressure)
+    assert forward.torque == pytest.approx(target.torque, rel=1e-9, abs=1e-9)
+    assert forward.stiffness == pytest.approx(target.stiffness, rel=1e-9)
+    # the state is the forward one at its pressures (to the rounding of two solves)
+    assert state.torque == pytest.approx(forward.torque, rel=1e-12, abs=1e-12)
+    assert state.stiffness == pytest.approx(forward.stiffness, rel=1e-12)
+    return state
+
+
+def test_every_reachable_target_comes_back_over_the_whole_range(joint):
+    # drawn over the range's ends too, where one muscle is stretched and the other 20 %
+    # contracted, and pressures from 0 (a slack muscle) to the bound
+    rng = np.random.default_rng(11)
+    angles = rng.uniform(joint.min_angle, joint.max_angle, 300)
+    pressures = rng.uniform(0.0, joint.max_pressure, (300, 2))
+    answered = [_round_trip(joint, a, *p) for a, p in zip(angles, pressures)]
+    assert sum(s is not None for s in answered) > 250
+
+
+@pytest.mark.parametrize('angle, p1, p2', [
+    # past defects of the sampled search: a stiffness peak between two samples
+    # (unreachable), and a bracket it could not close (not_converged)
+    (0.5157954679139872, 108899.66700835463, 200102.0161267697),
+    (-0.4945885952720317, 46149.97329624013, 373286.6219807663),
+])
+def test_stored_targets_near_the_range_ends(joint, angle, p1, p2):
+    assert _round_trip(joint, angle, p1, p2) is not None
+
+
+def test_arrays_of_angles_give_the_scalar_answers(joint):
+    angles = np.linspace(-0.4, 0.4, 7)
+    states = joint_inverse(joint, angles, 2.0, np.array([[20.0], [30.0]]))
+    assert states.flexor_pressure.shape == (2, 7) and states.status.dtype == np.int8
+    for i, stiff in enumerate((20.0, 30.0)):
+        for k, angle in enumerate(angles):
+            scalar = joint_inverse(joint, float(angle), 2.0, stiff)
+            assert states.status[i, k] == scalar.status
+            np.testing.assert_array_equal(states.flexor_pressure[i, k], scalar.flexor_pressure)
+            assert states.flexor.force[i, k] == pytest.approx(scalar.flexor.force, nan_ok=True)
+    forward = joint_forward(joint, angles, 2e5, 1e5)
+    assert forward.torque[3] == joint_forward(joint, 0.0, 2e5, 1e5).torque
+    with pytest.raises(TypeError):
+        joint_forward(joint, 'zero', 2e5, 1e5)
