@@ -169,13 +169,18 @@ def _joint_parser(commands, output) -> None:
     inverse.add_argument('--angle', type=float, required=True, help='[rad]')
     inverse.add_argument('--torque', type=float, required=True, help='[N m]')
     inverse.add_argument('--stiffness', type=float, required=True, help='[N m/rad]')
-    joint_map = actions.add_parser('map', parents=[common, output],
-                                   help='torque and stiffness over the angle range')
+    joint_map = actions.add_parser(
+        'map', parents=[common, output],
+        help='torque and stiffness over the angle range at two pressures, or (with '
+             '--region) the reachable torque and stiffness at some angles')
     for name in ('flexor', 'extensor'):
-        joint_map.add_argument(f'--{name}-pressure', type=float, required=True,
-                               help='gauge [Pa]')
+        joint_map.add_argument(f'--{name}-pressure', type=float, help='gauge [Pa]')
     joint_map.add_argument('--angles', type=_floats, help='angles [rad] (default: the '
-                                                          'range in 13 steps)')
+                                                          'range in 13 steps; with '
+                                                          '--region: -max, 0, +max)')
+    joint_map.add_argument('--region', action='store_true',
+                           help='the reachable (torque, stiffness) region at each angle: '
+                                'the least and most stiffness at 21 torques')
 
 
 def _parameters(args) -> MuscleParameters:
@@ -453,16 +458,7 @@ def _joint(args):
     from . import joint
     pair = joint.load_joint(args.params)
     if args.joint_command == 'map':
-        angles = args.angles or list(np.linspace(pair.min_angle, pair.max_angle, 13))
-        rows = []
-        for angle in angles:
-            state = joint.joint_forward(pair, angle, args.flexor_pressure,
-                                        args.extensor_pressure)
-            rows.append([angle, state.torque, state.stiffness, state.status.label])
-        return Table(f'Joint torque and stiffness at {args.flexor_pressure:g} / '
-                     f'{args.extensor_pressure:g} Pa (flexor / extensor)',
-                     ['angle [rad]', 'torque [N m]', 'stiffness [N m/rad]', 'status'],
-                     rows, {})
+        return _joint_map(joint, pair, args)
     if args.joint_command == 'forward':
         state = joint.joint_forward(pair, args.angle, args.flexor_pressure,
                                     args.extensor_pressure)
@@ -474,6 +470,46 @@ def _joint(args):
     values.update(flexor_force=state.flexor.force, extensor_force=state.extensor.force,
                   status=state.status.label)
     return values
+
+
+def _joint_map(joint, pair, args) -> Table:
+    """``sfm joint map``: the curves over angle, or the reachable regions."""
+    _check_grid('--angles', args.angles or (), pair.min_angle - 1e-12, pair.max_angle + 1e-12,
+                f"an angle in the joint's range [{pair.min_angle:g}, {pair.max_angle:g}] rad")
+    if args.plot:
+        _writable('--plot', args.plot)
+    pressures = (args.flexor_pressure, args.extensor_pressure)
+    if args.region:
+        if pressures != (None, None):
+            raise UsageError('--region takes no pressures: it spans them all')
+        angles = args.angles or [pair.min_angle, 0.0, pair.max_angle]
+        regions = [joint.reachable_region(pair, angle) for angle in angles]
+        if args.plot:
+            from . import plot
+            logger.info('wrote %s', plot.plot_joint_region(regions, args.plot))
+        rows = [[r.angle, t, low, high] for r in regions
+                for t, low, high in zip(r.torque, r.min_stiffness, r.max_stiffness)]
+        return Table('Reachable torque and stiffness with pressures up to '
+                     f'{pair.max_pressure:g} Pa', ['angle [rad]', 'torque [N m]',
+                                                   'least stiffness [N m/rad]',
+                                                   'most stiffness [N m/rad]'], rows, {})
+    for name, value in zip(('--flexor-pressure', '--extensor-pressure'), pressures):
+        if value is None:
+            raise UsageError(f'{name} is required (or --region)')
+        error = input_error('pressure', value)
+        if error:
+            raise UsageError(f'{name}{error[len("pressure"):]}')
+    angles = args.angles or list(np.linspace(pair.min_angle, pair.max_angle, 13))
+    states = joint.joint_forward(pair, np.array(angles), *pressures)
+    if args.plot:
+        from . import plot
+        logger.info('wrote %s', plot.plot_joint_map(np.array(angles), states.torque,
+                                                    states.stiffness, pressures, args.plot))
+    rows = [[float(a), float(t), float(k), Status(int(s)).label]
+            for a, t, k, s in zip(angles, states.torque, states.stiffness, states.status)]
+    return Table(f'Joint torque and stiffness at {pressures[0]:g} / {pressures[1]:g} Pa '
+                 '(flexor / extensor)',
+                 ['angle [rad]', 'torque [N m]', 'stiffness [N m/rad]', 'status'], rows, {})
 
 
 def _print_values(values: dict, as_json: bool, units: dict) -> None:

@@ -319,10 +319,9 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
         return _unusable(joint, angle, Status.UNREACHABLE)
     low_torque, high_torque = span
     reachable_torque = min(max(torque, low_torque), high_torque)
-    least, most = _co_contraction_range(joint, angle, reachable_torque)
-    samples = [least] + [_at_flexor_force(joint, angle, reachable_torque,
-                                          least[0] + (most[0] - least[0]) * k / _SAMPLES)
-                         for k in range(1, _SAMPLES)] + [most]
+    samples = _samples(joint, angle, reachable_torque, _SAMPLES)
+    if not samples:
+        return _unreachable(joint, angle, reachable_torque, math.nan)
     stiffnesses = [sample[3].stiffness for sample in samples]
     reachable_stiffness = min(max(stiffness_target, min(stiffnesses)), max(stiffnesses))
     # (a target on the region's edge is reached to rounding: the edge is computed)
@@ -346,6 +345,60 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
             nearest.stiffness, stiffness_target, stiffness_target):
         return nearest        # the target is a sample, to rounding
     return _unreachable(joint, angle, torque, nearest.reachable_stiffness)
+
+
+def _samples(joint, angle, torque, count):
+    """States along the co-contraction of ``torque`` in ``count`` intervals, ends included.
+
+    ``(flexor pull, p1, p2, JointState)`` each, those with a stiffness only (a pull a
+    stretched muscle cannot lower itself to has none).
+    """
+    least, most = _co_contraction_range(joint, angle, torque)
+    inner = [_at_flexor_force(joint, angle, torque, least[0] + (most[0] - least[0]) * k / count)
+             for k in range(1, count)]
+    return [s for s in (least, *inner, most) if math.isfinite(s[3].stiffness)]
+
+
+class ReachableRegion(NamedTuple):
+    """The (torque, stiffness) targets pressures in [0, max_pressure] give at an angle."""
+
+    angle: float                  # [rad]
+    torque: np.ndarray            # torques across the reachable span [N m]
+    min_stiffness: np.ndarray     # the least stiffness at each [N m/rad]
+    max_stiffness: np.ndarray     # the most [N m/rad]
+
+
+def reachable_region(joint: JointParameters, angle: float, count: int = 21,
+                     samples: int = 64) -> ReachableRegion:
+    """The reachable (torque, stiffness) region at ``angle`` [rad], for the design tool.
+
+    ``count`` torques across the span from the extensor's strongest pull to the
+    flexor's (each at the highest pressure its fibres allow); at each, the least and the
+    most stiffness of ``samples`` co-contractions (so a narrow peak between two samples
+    can be missed: the inverse solve is exact, this is a picture of the region).
+
+    Raises
+    ------
+    ValueError
+        For an angle outside the joint's range or counts below 2.
+    """
+    if not (math.isfinite(angle) and joint.min_angle <= angle <= joint.max_angle):
+        raise ValueError(f'angle {angle!r} rad: expected one in [{joint.min_angle:g}, '
+                         f'{joint.max_angle:g}]')
+    if count < 2 or samples < 2:
+        raise ValueError(f'count = {count}, samples = {samples}: expected both >= 2')
+    span = _torque_span(joint, angle)
+    if span is None:
+        empty = np.array([])
+        return ReachableRegion(angle, empty, empty, empty)
+    # the span's ends a hair inside: at the ends themselves one pull is the strongest
+    torques = np.linspace(*span, count) * (1.0 - 1e-9)
+    low, high = [], []
+    for torque in torques:
+        stiffnesses = [s[3].stiffness for s in _samples(joint, angle, float(torque), samples)]
+        low.append(min(stiffnesses, default=math.nan))
+        high.append(max(stiffnesses, default=math.nan))
+    return ReachableRegion(angle, torques, np.array(low), np.array(high))
 
 
 def _close(value, target, scale) -> bool:
@@ -483,7 +536,7 @@ def _co_contraction_search(joint, angle, torque, target, ends):
     for state, value in ((state_a, fa), (state_b, fb)):
         if _close(value, 0.0, target):
             return state
-    state = state_b
+    state, width = state_b, abs(b - a)
     for _ in range(MAX_ITERATIONS):
         x = b - fb * (b - a) / (fb - fa)
         if not (a < x < b or b < x < a):
@@ -492,7 +545,8 @@ def _co_contraction_search(joint, angle, torque, target, ends):
         fx = state.stiffness - target
         if _close(fx, 0.0, target):
             return state
-        if abs(b - a) <= _TOLERANCE * abs(x):
+        # (relative to the interval: the least co-contraction may be a pull of 0)
+        if abs(b - a) <= _TOLERANCE * width:
             return _unreachable(joint, angle, torque, state.stiffness)
         if (fx > 0.0) == (fb > 0.0):
             fa *= 0.5                 # Illinois: the stale end's weight halves

@@ -208,3 +208,39 @@ def paper_figures(params: MuscleParameters, out_dir,
         out / 'fig11_force_vs_radius.png',
         'Fig. 11: force vs initial radius (l0 = 0.1 m, 0 %)', strain=False))
     return written
+
+
+def plot_joint_map(angles, torque, stiffness, pressures, path, title='') -> Path:
+    """The joint's torque and stiffness over its angle range at two fixed pressures."""
+    plt = _pyplot()
+    figure, torque_axes = plt.subplots(figsize=(6.4, 4.4))
+    stiffness_axes = torque_axes.twinx()
+    degrees = np.degrees(angles)
+    torque_axes.plot(degrees, torque, label='torque τ')
+    stiffness_axes.plot(degrees, stiffness, '--', color='C1', label='stiffness K (dashed)')
+    torque_axes.axhline(0.0, color='grey', linewidth=0.8)
+    flexor, extensor = pressures
+    torque_axes.set(xlabel='joint angle θ [deg] (+ in flexion)', ylabel='torque τ [N m]',
+                    title=title or f'Joint at {flexor / BAR:g} bar (flexor), '
+                                   f'{extensor / BAR:g} bar (extensor)')
+    stiffness_axes.set_ylabel('stiffness K [N m/rad]')
+    torque_axes.grid(True, alpha=0.3)
+    _legend(torque_axes, stiffness_axes)
+    return _save(figure, path)
+
+
+def plot_joint_region(regions, path, title='') -> Path:
+    """The reachable (torque, stiffness) regions of :func:`sfm_core.joint.reachable_region`."""
+    plt = _pyplot()
+    figure, axes = plt.subplots(figsize=(6.4, 4.4))
+    for region in regions:
+        fill = axes.fill_between(region.torque, region.min_stiffness, region.max_stiffness,
+                                 alpha=0.35, label=f'θ = {np.degrees(region.angle):.3g} deg')
+        colour = fill.get_facecolor()[0][:3]
+        axes.plot(region.torque, region.min_stiffness, color=colour, linewidth=1)
+        axes.plot(region.torque, region.max_stiffness, color=colour, linewidth=1)
+    axes.set(xlabel='torque τ [N m] (+ in flexion)', ylabel='stiffness K [N m/rad]',
+             title=title or 'Reachable torque and stiffness (pressures up to the bound)')
+    axes.grid(True, alpha=0.3)
+    _legend(axes, columns=3)
+    return _save(figure, path)

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from sfm_core import solve_force, solve_length, solve_pressure
+from sfm_core import Status, solve_force, solve_length, solve_pressure
 from sfm_core.cli import main
 
 FIELDS = ['force', 'pressure', 'length', 'contraction', 'phi', 'curvature_radius',
@@ -279,3 +279,35 @@ def test_joint_commands(capsys):
     assert [row[0] for row in out['rows']] == [-0.2, 0.0, 0.2]
     torques = [row[1] for row in out['rows']]
     assert torques[0] > torques[1] > torques[2]      # flexing shortens the flexor
+
+
+def test_joint_map_region_and_plots(capsys, tmp_path):
+    from sfm_core.joint import joint_inverse, load_joint, reachable_region
+    joint = load_joint()
+    figure = tmp_path / 'region.png'
+    out = run_json(capsys, 'joint', 'map', '--region', '--angles', '0.1', '--json',
+                   '--plot', str(figure))
+    region = reachable_region(joint, 0.1)
+    assert [row[1] for row in out['rows']] == list(region.torque)
+    assert figure.stat().st_size > 10_000
+    # the edges are reachable (the least stiffness is the least co-contraction's, the
+    # most a sample's), a stiffness beyond them is not
+    for _, torque, low, high in out['rows'][1:-1:4]:
+        for stiffness in (low, high * (1 - 1e-9)):
+            assert joint_inverse(joint, 0.1, torque, stiffness).status.pulls
+        assert joint_inverse(joint, 0.1, torque, 1.5 * high).status is Status.UNREACHABLE
+    curves = tmp_path / 'map.png'
+    run_json(capsys, 'joint', 'map', '--flexor-pressure', '2e5', '--extensor-pressure',
+             '1e5', '--plot', str(curves), '--json')
+    assert curves.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize('arguments, fragment', [
+    (['--flexor-pressure', '2e5'], '--extensor-pressure is required'),
+    (['--region', '--flexor-pressure', '2e5'], '--region takes no pressures'),
+    (['--region', '--angles', '0.9'], "an angle in the joint's range"),
+    (['--flexor-pressure', 'nan', '--extensor-pressure', '1e5'], '--flexor-pressure'),
+])
+def test_joint_map_refusals(capsys, arguments, fragment):
+    assert main(['joint', 'map', *arguments]) == 2
+    assert fragment in capsys.readouterr().err

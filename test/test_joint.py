@@ -160,3 +160,16 @@ def test_arrays_of_angles_give_the_scalar_answers(joint):
     assert forward.torque[3] == joint_forward(joint, 0.0, 2e5, 1e5).torque
     with pytest.raises(TypeError):
         joint_forward(joint, 'zero', 2e5, 1e5)
+
+
+def test_a_stiffness_in_the_jump_where_the_antagonist_starts_to_pull(joint):
+    # the extensor's strongest torque at 0.1 rad: slack flexor, K = 45.1 N m/rad; the
+    # flexor's threshold stiffness adds 7.7 N m/rad the moment it pulls, so 52.35 lies
+    # in the gap, and the nearest reachable is its upper side (this search used to run
+    # out of iterations on a pull shrinking to 0)
+    least = least_co_contraction(joint, 0.1, -38.78410261456891)
+    state = joint_inverse(joint, 0.1, -38.78410261456891, 52.35)
+    assert state.status is Status.UNREACHABLE
+    assert least.stiffness < 52.35 < state.reachable_stiffness < 53.0
+    nearest = joint_inverse(joint, 0.1, state.reachable_torque, state.reachable_stiffness)
+    assert nearest.status.pulls and nearest.flexor.status.pulls
