@@ -6,7 +6,10 @@ Starts the muscle node and bench/relay_node.py as their own processes (own ROS d
 localhost discovery) and, for each, publishes pressures at ``--rate`` for ``--seconds``
 and measures the latency from publishing a pressure to receiving the force it produces
 (p50, p99) and the messages lost; the same for the feed-forward stream (force_target to
-pressure_command); and the round trip of the inverse_pressure service.
+pressure_command); and the round trip of the inverse_pressure service. Then the joint
+node (the prototype joint, at 0.1 rad): from a torque and stiffness target to the
+flexor's pressure command, against the muscle node's feed-forward stream of the same
+run.
 
 Each message carries a distinct value, so every reply is matched to its request: the
 expected force of each pressure is computed beforehand with the same core call.
@@ -27,16 +30,19 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from sensor_msgs.msg import FluidPressure  # noqa: E402
+from sensor_msgs.msg import FluidPressure, JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from sfm_core import load_parameters, solve_force, solve_pressure  # noqa: E402
+from sfm_core.joint import joint_inverse, load_joint  # noqa: E402
+from sfm_muscle.msg import JointTarget  # noqa: E402
 from sfm_muscle.srv import InversePressure  # noqa: E402
 from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 AMBIENT = 101325.0
 LENGTH = 0.095
+ANGLE = 0.1
 
 
 def start(command, namespace):
@@ -173,6 +179,7 @@ def main():
         finally:
             driver.destroy_node()
             stop(process)
+    joint = joint_stream(count, args.rate)
     rclpy.try_shutdown()
 
     print(f'{count} messages at {args.rate:g} Hz per stream; latency p50 / p99 [ms], lost')
@@ -184,11 +191,46 @@ def main():
         if service:
             print(f'{"":>12}  inverse_pressure service round trip p50 / p99: '
                   f'{service[0]:.3f} / {service[1]:.3f} ms')
+    (j50, j99), j_lost = joint
+    print(f'{"joint_node":>12}  target->flexor/pressure_command  {j50:6.3f} / {j99:6.3f}  '
+          f'lost {j_lost:5d}')
     for index, name in ((0, 'pressure->force'), (1, 'force_target->pressure_command')):
         (m50, m99), _ = results['muscle_node'][index]
         (r50, r99), _ = results['relay'][index]
         print(f'muscle_node / relay, {name}: p50 x{m50 / r50:.2f}, p99 x{m99 / r99:.2f} '
               '(target <= 1.3)')
+    (m50, m99), _ = results['muscle_node'][1]
+    print(f'joint_node target / muscle_node feed-forward: p50 x{j50 / m50:.2f}, '
+          f'p99 x{j99 / m99:.2f} (target <= 1.2)')
+
+
+def joint_stream(count, rate):
+    """The joint node's target -> flexor command stream: ((p50, p99) [ms], lost)."""
+    joint = load_joint()
+    # distinct torques at a stiffness both muscles give with room to spare at 0.1 rad
+    torques = [1.0 + 4.0 * k / count for k in range(count)]
+    commands = [joint_inverse(joint, ANGLE, t, 40.0).flexor_pressure + AMBIENT
+                for t in torques]
+    namespace = '/bench_joint'
+    process = start([str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'joint_node')],
+                    namespace)
+    driver = Driver(namespace)
+    try:
+        angle_pub = driver.create_publisher(JointState, f'{namespace}/joint_states',
+                                            OUTPUT_QOS)
+
+        def send_angle():
+            for _ in range(20):
+                angle_pub.publish(JointState(name=['joint'], position=[ANGLE]))
+                rclpy.spin_once(driver, timeout_sec=0.01)
+
+        return driver.run_stream(
+            JointTarget, 'target', FluidPressure, 'flexor/pressure_command', torques,
+            commands, lambda t: JointTarget(torque=t, stiffness=40.0),
+            lambda m: m.fluid_pressure, rate, extra=send_angle)
+    finally:
+        driver.destroy_node()
+        stop(process)
 
 
 if __name__ == '__main__':

@@ -299,14 +299,17 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
     At ``angle`` [rad]; each argument a float or an array (broadcast together).
 
     Along the co-contraction of the torque (the flexor's pull F1, the extensor's
-    F1 - tau / r) the stiffness need not rise all the way (a muscle contracted far
-    stiffens less as its pressure grows): the answer is the least co-contraction that
-    gives the target. Newton on both muscles' wall angles finds it where both pull and
-    the stiffness rises through the target; otherwise the range is sampled (each
-    muscle's pressure by its inverse solve), and the first sampled interval that
-    brackets the target is searched by a bracketed secant iteration.
-    Where the target is outside what pressures in [0, max_pressure] give, the state is
-    UNREACHABLE with NaN pressures and the nearest reachable (torque, stiffness).
+    F1 - tau / r) the stiffness, where both muscles pull, rises at mid-range and falls
+    near the range's ends (a stretched muscle stiffens less as its pressure grows); so
+    one co-contraction gives the target, but for a shallow dip of a few percent near
+    the ends, where two can (the one found is then the one Newton reaches from its
+    start). Newton on both muscles' wall angles finds it; where it does not settle
+    with both pulling (one slack, at the least co-contraction; or a start too far),
+    the co-contraction range is sampled (each muscle's pressure by its inverse solve)
+    and the first sampled interval that brackets the target is searched by a
+    bracketed secant iteration. Where the target is outside what pressures in
+    [0, max_pressure] give, the state is UNREACHABLE with NaN pressures and the
+    nearest reachable (torque, stiffness).
     """
     if not all(math.isfinite(v) for v in (angle, torque, stiffness_target)) or not (
             joint.min_angle <= angle <= joint.max_angle):
