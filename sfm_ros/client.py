@@ -1,11 +1,12 @@
-"""``sfm-ros``: talk to a running muscle node without the ROS command line.
+"""``sfm-ros``: talk to a running muscle or joint node without the ROS command line.
 
-    sfm-ros echo force|state|pressure_command [--count N]
+    sfm-ros echo force|state|pressure_command|torque|stiffness [--count N]
     sfm-ros pub --pressure P --length L [--rate HZ] [--count N]
     sfm-ros ramp --from P0 --to P1 --length L [--steps N] [--rate HZ]
     sfm-ros predict --pressure P [--length L]
     sfm-ros inverse --force F [--length L]
     sfm-ros target --force F
+    sfm-ros --namespace /joint joint-pressures --angle A --torque T [--stiffness K]
 
 Pressures on the command line are gauge [Pa]; ``pub`` and ``ramp`` send them as
 FluidPressure in the node's reference (absolute by default: gauge + ``--ambient``).
@@ -26,12 +27,13 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
 from sfm_muscle.msg import MuscleState
-from sfm_muscle.srv import InversePressure, PredictForce
+from sfm_muscle.srv import InversePressure, JointPressures, PredictForce
 
 from .conversions import pressure_message
-from .muscle_node import OUTPUT_QOS, SENSOR_QOS
+from .node_support import OUTPUT_QOS, SENSOR_QOS
 
-TOPIC_TYPES = {'force': Float64, 'state': MuscleState, 'pressure_command': FluidPressure}
+TOPIC_TYPES = {'force': Float64, 'state': MuscleState, 'pressure_command': FluidPressure,
+               'torque': Float64, 'stiffness': Float64}
 #: How long to wait for the node to appear [s]: discovery can take a few seconds.
 DISCOVERY_TIMEOUT = 10.0
 
@@ -169,6 +171,12 @@ def _parser() -> argparse.ArgumentParser:
                          help='length [m]; 0: the latest measured one')
     target = commands.add_parser('target', help='send one force_target, print the command')
     target.add_argument('--force', type=float, required=True, help='target force [N]')
+    joint = commands.add_parser('joint-pressures', help="call a joint node's joint_pressures")
+    joint.add_argument('--angle', type=float, default=math.nan,
+                       help='joint angle [rad]; default: the latest measured one')
+    joint.add_argument('--torque', type=float, required=True, help='target torque [N m]')
+    joint.add_argument('--stiffness', type=float, default=math.nan,
+                       help='target stiffness [N m/rad]; default: the least co-contraction')
     return parser
 
 
@@ -194,6 +202,11 @@ def main(argv=None) -> int:
             _print(_message_dict(client.call(InversePressure, 'inverse_pressure',
                                              InversePressure.Request(force=args.force,
                                                                      length=args.length))))
+        elif args.command == 'joint-pressures':
+            _print(_message_dict(client.call(JointPressures, 'joint_pressures',
+                                             JointPressures.Request(
+                                                 angle=args.angle, torque=args.torque,
+                                                 stiffness=args.stiffness))))
         else:
             _target(client, args)
     except KeyboardInterrupt:

@@ -1,9 +1,12 @@
 """The joint node's wiring, driven from rclpy (the numbers are sfm_core.joint's)."""
 
 import dataclasses
+import json
 import math
 import signal
+import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -237,3 +240,17 @@ def test_sigterm_ends_it_cleanly(ros_context, probe):
     JointInputs(probe, '/joint_to_stop')
     code, output = node.stop(signal.SIGTERM)
     assert code == 0 and 'Traceback' not in output, output
+
+
+def test_the_client_calls_the_service(joint_node, probe, joint):
+    # as the README's worked example: sfm-ros --namespace /elbow joint-pressures ...
+    result = subprocess.run([str(Path(sys.prefix) / 'bin' / 'sfm-ros'), '--namespace', NS,
+                             'joint-pressures', '--angle', '0.1', '--torque', '2',
+                             '--stiffness', '20'], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0, result.stderr
+    answer = json.loads(result.stdout)
+    expected = joint_inverse(joint, 0.1, 2.0, 20.0)
+    assert answer['success'] and answer['status'] == 'ok'
+    assert answer['flexor_pressure'] == expected.flexor_pressure
+    assert answer['extensor_pressure'] == expected.extensor_pressure
