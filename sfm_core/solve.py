@@ -313,9 +313,13 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float, phi: f
 # arrays: the same kernel over broadcast inputs, compiled where numba is at hand
 # ------------------------------------------------------------------------------------
 
+#: The loops' range: numba's prange where they are compiled (the points on all cores).
+_points = range
+
+
 def forward_loop(c, pressure, length, out, status):
     """:func:`forward_kernel` over 1-d arrays, into ``out`` (12 arrays) and ``status``."""
-    for i in range(pressure.size):
+    for i in _points(pressure.size):
         # floats, not numpy scalars: the same arithmetic as a scalar solve's
         values, status[i] = forward_kernel(c, float(pressure[i]), float(length[i]))
         for k in range(12):
@@ -324,7 +328,7 @@ def forward_loop(c, pressure, length, out, status):
 
 def inverse_loop(c, force, length, max_pressure, out, status):
     """:func:`inverse_kernel` over 1-d arrays, like :func:`forward_loop`."""
-    for i in range(force.size):
+    for i in _points(force.size):
         values, status[i] = inverse_kernel(c, float(force[i]), float(length[i]),
                                            float(max_pressure[i]))
         for k in range(12):
@@ -333,7 +337,7 @@ def inverse_loop(c, force, length, max_pressure, out, status):
 
 def sensitivity_loop(c, pressure, length, phi, out):
     """:func:`sensitivity_kernel` over 1-d arrays, into ``out`` (2 arrays)."""
-    for i in range(pressure.size):
+    for i in _points(pressure.size):
         out[0][i], out[1][i] = sensitivity_kernel(c, float(pressure[i]), float(length[i]),
                                                   float(phi[i]))
 
