@@ -1,1 +1,1 @@
-"""sfm_ros: the ROS 2 adapter of sfm_core (the node lands with its own issue)."""
+"""sfm_ros: the ROS 2 face of sfm_core: muscle_node, joint_node and the sfm-ros client."""
