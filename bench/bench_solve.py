@@ -127,10 +127,13 @@ def main():
     n = 10**6
     pressures = rng.uniform(1e5, 4e5, n)
     lengths = params.initial_length * (1 - rng.uniform(0.0, 0.1, n))
-    solve_force(params, pressures[:1000], lengths[:1000])      # warm-up
-    batch_time, batch = per_point(lambda: solve_force(params, pressures, lengths), n)
+    # warm-up at full size: the first call also starts numba's threads and faults in
+    # the results' fresh memory, once per process
+    solve_force(params, pressures, lengths)
+    batch_time, batch = per_point(lambda: solve_force(params, pressures, lengths), n, runs=5)
+    numpy_bisection(params, pressures, lengths)                 # the same warm-up
     bisection_time, bisected = per_point(lambda: numpy_bisection(params, pressures, lengths),
-                                         n)
+                                         n, runs=5)
     with tempfile.TemporaryDirectory() as cache:
         compile_time, cached_time = first_array_solve(cache), first_array_solve(cache)
 

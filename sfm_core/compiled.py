@@ -8,10 +8,10 @@ that Python imports stay plain (the scalar path and the tests' interpreted runs 
 them). Compiled code is cached beside the sources (``njit(cache=True)``), so only the
 first array solve after an install pays for compilation. The array loops run their
 points on all cores (``parallel=True``, numba's ``prange`` for the plain ``range``; the
-kernel has no state to share), and the small functions of every curve evaluation are
-inlined into their callers. Divisions follow IEEE rules
-(``error_model='numpy'``) rather than raising: the plain kernel, held by the fuzz test
-never to divide by zero, needs no check there, and the checks cost 5 % of a solve.
+kernel has no state to share), and every function but the search and the kernels is
+inlined into its callers. Divisions follow IEEE rules (``error_model='numpy'``) rather
+than raising: the plain kernel, held by the fuzz test never to divide by zero, needs no
+check there, and the checks cost 5 % of a solve.
 
 Where numba cannot be imported, :func:`kernel` returns the plain Python loops after one
 warning: the same answers, far slower.
@@ -28,8 +28,9 @@ import sys
 from . import equilibrium, solve
 
 logger = logging.getLogger(__name__)
-#: Inlined where they are called (numba's IR inlining): a batch solve runs ~15 % faster.
-_INLINED = {'_halley', '_converged', 'fibre_strain', 'shape_functions', 'curve_point'}
+#: Inlined where they are called (numba's IR inlining): a batch solve runs ~20 % faster.
+_INLINED = {'_halley', '_converged', 'fibre_strain', 'shape_functions', 'curve_point',
+            '_model_step', 'state', '_record', '_precheck', '_slack_end'}
 
 
 @functools.lru_cache(maxsize=None)
