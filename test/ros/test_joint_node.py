@@ -254,3 +254,33 @@ def test_the_client_calls_the_service(joint_node, probe, joint):
     assert answer['success'] and answer['status'] == 'ok'
     assert answer['flexor_pressure'] == expected.flexor_pressure
     assert answer['extensor_pressure'] == expected.extensor_pressure
+
+
+HOSTILE = [math.nan, math.inf, -math.inf, 0.0, -1.0, 5e-324, 1e30, 1e300, -1e300, 1e-300]
+
+
+def test_a_hostile_stream_leaves_the_node_serving(joint_node, probe, joint):
+    inputs = JointInputs(probe)
+    inputs.send(0.1, 2 * BAR, BAR, joint_forward(joint, 0.1, 2 * BAR, BAR))
+    service = f'{NS}/joint_pressures'
+    for value in HOSTILE:
+        inputs.joint_states.publish(JointState(name=['elbow'], position=[value]))
+        inputs.joint_states.publish(JointState(name=['elbow', 'knee'], position=[0.2]))
+        for publisher in inputs.pressures:
+            publisher.publish(FluidPressure(fluid_pressure=value))
+        inputs.target.publish(JointTarget(torque=value, stiffness=value))
+        inputs.target.publish(JointTarget(torque=2.0, stiffness=value))
+        for request in (JointPressures.Request(angle=value, torque=2.0, stiffness=20.0),
+                        JointPressures.Request(angle=0.1, torque=value, stiffness=value)):
+            response = probe.call(JointPressures, service, request)
+            assert response.message
+            if response.success:
+                assert 0.0 <= response.flexor_pressure <= joint.max_pressure
+                assert 0.0 <= response.extensor_pressure <= joint.max_pressure
+    probe.settle()
+    assert joint_node.alive()
+    assert all(math.isfinite(m.data) for m in inputs.torques + inputs.stiffnesses)
+    assert all(AMBIENT <= m.fluid_pressure <= AMBIENT + joint.max_pressure
+               for c in inputs.commands for m in c)
+    # and the next valid inputs get the core's values
+    inputs.send(-0.2, 1.5 * BAR, 2.5 * BAR, joint_forward(joint, -0.2, 1.5 * BAR, 2.5 * BAR))
