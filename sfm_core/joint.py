@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import sys
 from pathlib import Path
 from typing import Any, Mapping, NamedTuple
 
@@ -27,7 +28,7 @@ import numpy as np
 
 from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
 from .params import MuscleParameters, ParameterSpec, check_value, read_parameter_section
-from .results import Equilibrium, Status
+from .results import Equilibrium, Status, as_float
 from .solve import equilibrium_at, solve_force, solve_pressure, stiffness
 
 #: Iterations of the co-contraction search before it gives up (NOT_CONVERGED).
@@ -220,9 +221,9 @@ def _over_arrays(solve):
         for value in values:
             if isinstance(value, (str, bytes)) or value is None:
                 raise TypeError(f'expected a number or an array of numbers, got {value!r}')
+        if all(np.ndim(value) == 0 for value in values):
+            return solve(joint, *(as_float(value) for value in values), **options)
         arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
-        if arrays[0].ndim == 0:
-            return solve(joint, *(float(a) for a in arrays), **options)
         shape = arrays[0].shape
         states = [solve(joint, *point, **options)
                   for point in zip(*(a.ravel().tolist() for a in arrays))]
@@ -317,6 +318,13 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
     state = _newton(joint, angle, torque, stiffness_target)
     if state is not None:
         return state
+    # the least co-contraction (the antagonist at 0 Pa: slack, or pulling what its
+    # stretched fibres hold) may be the target itself: both muscles slack, for one
+    least = least_co_contraction(joint, angle, torque)
+    torque_floor, stiffness_floor = _resolution(joint, angle)
+    if least.status.pulls and _close(least.torque, torque, torque, torque_floor) and _close(
+            least.stiffness, stiffness_target, stiffness_target, stiffness_floor):
+        return least
     span = _torque_span(joint, angle)
     if span is None:
         return _unusable(joint, angle, Status.UNREACHABLE)
@@ -404,8 +412,22 @@ def reachable_region(joint: JointParameters, angle: float, count: int = 21,
     return ReachableRegion(angle, torques, np.array(low), np.array(high))
 
 
-def _close(value, target, scale) -> bool:
-    return abs(value - target) <= 1e-9 * abs(scale)
+def _close(value, target, scale, floor=0.0) -> bool:
+    """``value`` is ``target`` to 1e-9 of ``scale``, or to ``floor`` (a resolution)."""
+    return abs(value - target) <= max(1e-9 * abs(scale), floor)
+
+
+def _resolution(joint, angle):
+    """``(torque [N m], stiffness [N m/rad])`` to which double precision knows a state.
+
+    A muscle's pull is N Ef Af times its fibres' strain, which rounding knows to a few
+    eps: for very stiff fibres that is more than 1e-9 of the pull.
+    """
+    pulls = [4.0 * sys.float_info.epsilon * m.fibre_count * m.fibre_stiffness
+             for m in (joint.flexor, joint.extensor)]
+    r = joint.pulley_radius
+    per_length = sum(f / length for f, length in zip(pulls, joint.lengths(angle)))
+    return r * sum(pulls), r * r * per_length
 
 
 def _unreachable(joint, angle, torque, stiff) -> JointState:
@@ -536,8 +558,9 @@ def _co_contraction_search(joint, angle, torque, target, ends):
     """
     (a, *_, state_a), (b, *_, state_b) = ends
     fa, fb = state_a.stiffness - target, state_b.stiffness - target
+    floor = _resolution(joint, angle)[1]
     for state, value in ((state_a, fa), (state_b, fb)):
-        if _close(value, 0.0, target):
+        if _close(value, 0.0, target, floor):
             return state
     state, width = state_b, abs(b - a)
     for _ in range(MAX_ITERATIONS):
@@ -546,7 +569,7 @@ def _co_contraction_search(joint, angle, torque, target, ends):
             x = 0.5 * (a + b)
         _, _, _, state = _at_flexor_force(joint, angle, torque, x)
         fx = state.stiffness - target
-        if _close(fx, 0.0, target):
+        if _close(fx, 0.0, target, floor):
             return state
         # (relative to the interval: the least co-contraction may be a pull of 0)
         if abs(b - a) <= _TOLERANCE * width:
@@ -577,6 +600,8 @@ def _newton(joint, angle, torque, target):
     c1, c2 = joint.flexor.constants, joint.extensor.constants
     l1, l2 = joint.lengths(angle)
     (lo1, x1), (lo2, x2) = _newton_start(c1, l1), _newton_start(c2, l2)
+    if not (x1 > 0.0 and x2 > 0.0):
+        return None                    # a muscle whose fibres are at their limit straight
     torque_pull, stiffness_sum = torque / r, target / (r * r)
     q1, k1 = _branch_point(c1, l1, x1)
     q2, k2 = _branch_point(c2, l2, x2)

@@ -15,6 +15,7 @@ import pytest
 from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, solve_force, solve_length,
                       solve_pressure, stiffness, threshold_pressure)
 from sfm_core import compiled, solve
+from sfm_core.joint import JointParameters, joint_forward, joint_inverse, least_co_contraction
 
 HOSTILE = [math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, 2.2e-308, 1e-300, 1e30, 1e300,
            -1e30, 10 ** 400, -10 ** 400, 10 ** 30]
@@ -139,3 +140,65 @@ def test_angles_below_the_smallest_normal_float_end_the_search():
         assert solve_pressure(muscle, 1.2e-4, length, bound).status is Status.UNREACHABLE
     for pressure in (2.2e-308, 5e-324):
         check(solve_force(muscle, pressure, length))
+
+
+def draw_joint(rng):
+    """A valid joint of two muscles drawn as above, over a range they both reach."""
+    while True:
+        flexor, extensor = draw_muscle(rng), draw_muscle(rng)
+        radius = math.exp(rng.uniform(math.log(1e-4), math.log(1.0)))
+        lengths = [m.initial_length * rng.uniform(0.7, 1.05) for m in (flexor, extensor)]
+        span = min(rng.uniform(0.01, 0.99) * min(lengths) / radius, math.pi)
+        bound = math.exp(rng.uniform(math.log(1e3), math.log(1e8)))
+        try:
+            return JointParameters(radius, flexor, extensor, *lengths, -span, span, bound)
+        except ValueError:
+            continue
+
+
+def _force_resolution(muscle, force):
+    """What a force [N] is known to at double precision: its fibres' term is N Ef Af strain."""
+    return 1e-13 * muscle.fibre_count * muscle.fibre_stiffness + 1e-9 * abs(force)
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_joints_over_the_declared_ranges(seed):
+    rng = np.random.default_rng(100 + seed)
+    targets = solved = 0
+    for _ in range(40):
+        joint = draw_joint(rng)
+        for _ in range(5):
+            angle = float(rng.uniform(joint.min_angle, joint.max_angle))
+            p1, p2 = (float(v) for v in rng.uniform(0.0, joint.max_pressure, 2))
+            target = joint_forward(joint, angle, p1, p2)
+            assert isinstance(target.status, Status)
+            if target.status not in (Status.OK, Status.STRAIN_LIMIT):
+                assert math.isnan(target.torque) and math.isnan(target.stiffness)
+                continue
+            targets += 1
+            state = joint_inverse(joint, angle, target.torque, target.stiffness)
+            assert state.status is not Status.NOT_CONVERGED, (angle, p1, p2)
+            if not state.status.pulls:
+                assert math.isnan(state.flexor_pressure) and math.isnan(state.extensor_pressure)
+                continue
+            solved += 1
+            assert 0.0 <= state.flexor_pressure <= joint.max_pressure
+            assert 0.0 <= state.extensor_pressure <= joint.max_pressure
+            back = joint_forward(joint, angle, state.flexor_pressure, state.extensor_pressure)
+            resolution = joint.pulley_radius * (
+                _force_resolution(joint.flexor, target.flexor.force if target.flexor.status.pulls
+                                  else 0.0)
+                + _force_resolution(joint.extensor, target.extensor.force
+                                    if target.extensor.status.pulls else 0.0))
+            assert abs(back.torque - target.torque) <= max(resolution, 1e-9 * abs(
+                target.torque)) * 10, (angle, p1, p2)
+        for value in HOSTILE:
+            for state in (joint_forward(joint, 0.0, value, value),
+                          joint_inverse(joint, 0.0, value, 1.0),
+                          joint_inverse(joint, 0.0, 1.0, value),
+                          least_co_contraction(joint, 0.0, value)):
+                assert isinstance(state.status, Status)
+    # a target only some other pair of pressures gives (a muscle's pull reached by two
+    # pressures, the least not the one drawn; or below its force's resolution) is the
+    # rare miss
+    assert solved >= 0.9 * targets, (solved, targets)
