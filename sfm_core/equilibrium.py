@@ -98,15 +98,16 @@ def curve_point(c: ModelConstants, length: float, phi: float,
     a, d, b_minus_1, a_slope, d_slope, sin_phi, cos_phi = shape_functions(phi)
     # the record unpacked once: a field lookup costs as much as a multiplication here
     quarter_k, cap_stretch, r0, _, l0, ef_af, fibre_sum, count, _, _, _ = c
-    quarter_length = 0.25 * length
+    quarter_length, per_length = 0.25 * length, 1.0 / length
     strain = fibre_strain(c, length, b_minus_1)
     resisting = (length * quarter_k * a + cap_stretch * (1.0 + b_minus_1)
-                 + fibre_sum * strain * sin_phi / length)                        # M
+                 + fibre_sum * strain * sin_phi * per_length)                    # M
     resisting_slope = (length * quarter_k * a_slope + cap_stretch * a
-                       + fibre_sum * (1.0 / l0 - cos_phi / length))              # M'
+                       + fibre_sum * (1.0 / l0 - cos_phi * per_length))          # M'
     pushed, pushed_slope = quarter_length * d + r0, quarter_length * d_slope      # P, P'
-    pressure = resisting / pushed
-    pressure_slope = (resisting_slope - pressure * pushed_slope) / pushed
+    per_pushed = 1.0 / pushed          # one division: the search waits on each
+    pressure = resisting * per_pushed
+    pressure_slope = (resisting_slope - pressure * pushed_slope) * per_pushed
     if not with_force:
         return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, math.nan, math.nan,
                           sin_phi, cos_phi)

@@ -11,9 +11,8 @@ the one reached continuously from the straight tube, so the search wants the *fi
   opens: ``SLACK``); for l < l0 the fibres are slack up to phi0 (sin phi0 / phi0 =
   l / l0), and a root there is ``SLACK`` too.
 * Its pressure then rises to at most one peak (past it lies a spurious root with the
-  wall over-stretched). The domain ends at phi = pi / 2, where the wall leaves the end
-  caps perpendicular to the axis: past it the arc would fold back over the caps, which
-  the paper's geometry does not describe (``NO_EQUILIBRIUM``).
+  wall over-stretched). The domain ends at phi = pi / 2, where the wall leaves the caps
+  perpendicular to the axis: the arc would fold back past it (``NO_EQUILIBRIUM``).
 * Its force may first dip (the caps' pressure load grows faster than the fibres'
   tension near the straight tube), then rises to a peak and falls.
 
@@ -57,9 +56,7 @@ _NAN = math.nan
 _FOUND, _NONE, _FAILED = 0, 1, 2
 
 
-# ------------------------------------------------------------------------------------
-# the kernel: plain floats, compiled as it is for arrays
-# ------------------------------------------------------------------------------------
+# -- the kernel: plain floats, compiled as it is for arrays ----------------------------
 
 def _halley(step, bend):
     """Newton's step corrected by G''/G' (``bend``, from the last two iterates), if by < 2x."""
@@ -309,12 +306,9 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float, phi: f
     return force_sensitivities(c, pressure, length, phi)
 
 
-# ------------------------------------------------------------------------------------
-# arrays: the same kernel over broadcast inputs, compiled where numba is at hand
-# ------------------------------------------------------------------------------------
+# -- arrays: the same kernel over broadcast inputs, compiled where numba is at hand ----
 
-#: The loops' range: numba's prange where they are compiled (the points on all cores).
-_points = range
+_points = range      # the loops' range: numba's prange where compiled (on all cores)
 
 
 def forward_loop(c, pressure, length, out, status):
@@ -344,7 +338,7 @@ def sensitivity_loop(c, pressure, length, phi, out):
 
 def _run(loop_name, params, *inputs, rows=12, with_status=True):
     """Run a loop of the (compiled, where possible) kernel over broadcast inputs."""
-    from . import compiled
+    from . import compiled                         # numba: loaded only by array solves
     arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in inputs))
     shape = arrays[0].shape
     flat = [np.ascontiguousarray(a).ravel() for a in arrays]
@@ -360,9 +354,7 @@ def _run(loop_name, params, *inputs, rows=12, with_status=True):
     return Equilibrium(*(row.reshape(shape) for row in out), status.reshape(shape))
 
 
-# ------------------------------------------------------------------------------------
-# public entry points
-# ------------------------------------------------------------------------------------
+# -- public entry points ---------------------------------------------------------------
 
 def _scalars(*values):
     """The values as floats if every one is a scalar, else None; TypeError for non-numbers."""
