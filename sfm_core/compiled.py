@@ -30,7 +30,7 @@ from . import equilibrium, solve
 logger = logging.getLogger(__name__)
 #: Inlined where they are called (numba's IR inlining): a batch solve runs ~20 % faster.
 _INLINED = {'_halley', '_converged', 'fibre_strain', 'shape_functions', 'curve_point',
-            '_model_step', 'state', '_record', '_precheck', '_slack_end'}
+            '_model_step', 'state', '_record', '_precheck', '_slack_end', 'slack_angle'}
 
 
 @functools.lru_cache(maxsize=None)

@@ -28,8 +28,8 @@ import numpy as np
 
 from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
 from .params import MuscleParameters, ParameterSpec, check_value, read_parameter_section
-from .results import Equilibrium, Status, as_float
-from .solve import equilibrium_at, solve_force, solve_pressure, stiffness
+from .results import Equilibrium, Status, scalar_floats
+from .solve import equilibrium_at, slack_angle, solve_force, solve_pressure, stiffness
 
 #: Iterations of the co-contraction search before it gives up (NOT_CONVERGED).
 MAX_ITERATIONS = 100
@@ -216,13 +216,9 @@ def _over_arrays(solve):
     """
     @functools.wraps(solve)
     def over_arrays(joint, *values, **options):
-        if all(type(value) is float for value in values):
-            return solve(joint, *values, **options)
-        for value in values:
-            if isinstance(value, (str, bytes)) or value is None:
-                raise TypeError(f'expected a number or an array of numbers, got {value!r}')
-        if all(np.ndim(value) == 0 for value in values):
-            return solve(joint, *(as_float(value) for value in values), **options)
+        scalars = scalar_floats(*values)
+        if scalars is not None:
+            return solve(joint, *scalars, **options)
         arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
         shape = arrays[0].shape
         states = [solve(joint, *point, **options)
@@ -345,7 +341,7 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
         below = left[3].stiffness - stiffness_target, right[3].stiffness - stiffness_target
         if below[0] * below[1] <= 0.0:
             state = _co_contraction_search(joint, angle, torque, stiffness_target,
-                                           (left, right))
+                                           (left, right), stiffness_floor)
             if state.status is not Status.UNREACHABLE:
                 return state
             # the target fell in a jump where a muscle starts to pull: a wider
@@ -495,8 +491,7 @@ def _strain_angle(c, length: float, strain: float) -> float:
     from the series root (l / l0) (1 + phi^2 / 6) - 1 = strain, which lies right of
     the root, falls to it. 0 where even the straight tube's fibres are strained more.
     """
-    phi = min(math.sqrt(6.0 * max((1.0 + strain) * c.initial_length / length - 1.0, 0.0)),
-              _HALF_PI)
+    phi = _series_strain_angle(c, length, strain)
     for _ in range(MAX_ITERATIONS):
         if phi <= 0.0:
             return 0.0
@@ -506,6 +501,12 @@ def _strain_angle(c, length: float, strain: float) -> float:
         if abs(step) <= _TOLERANCE * phi:
             break
     return max(phi, 0.0)
+
+
+def _series_strain_angle(c, length: float, strain: float) -> float:
+    """The root of the strain's series (l / l0) (1 + phi^2 / 6) - 1 = ``strain``, <= pi / 2."""
+    return min(math.sqrt(6.0 * max((1.0 + strain) * c.initial_length / length - 1.0, 0.0)),
+               _HALF_PI)
 
 
 def _strongest(joint, angle):
@@ -549,8 +550,10 @@ def _co_contraction_range(joint, angle, torque):
             _at_flexor_force(joint, angle, torque, max(least, most * (1.0 - 1e-12))))
 
 
-def _co_contraction_search(joint, angle, torque, target, ends):
+def _co_contraction_search(joint, angle, torque, target, ends, floor):
     """The flexor pull between ``ends`` whose stiffness is ``target`` (Illinois).
+
+    ``floor``: the stiffness resolution of :func:`_resolution`.
 
     The stiffness jumps where the antagonist starts to pull (slack at 0 N, its
     threshold stiffness just above): a target in that gap is unreachable, and the
@@ -558,7 +561,6 @@ def _co_contraction_search(joint, angle, torque, target, ends):
     """
     (a, *_, state_a), (b, *_, state_b) = ends
     fa, fb = state_a.stiffness - target, state_b.stiffness - target
-    floor = _resolution(joint, angle)[1]
     for state, value in ((state_a, fa), (state_b, fb)):
         if _close(value, 0.0, target, floor):
             return state
@@ -629,24 +631,20 @@ def _newton(joint, angle, torque, target):
         x1, x2, q1, q2, k1, k2 = new1, new2, p1, p2, new_k1, new_k2
         # a step this small leaves an error far below rounding (the last was ~1e-3 of it)
         if abs(step1) <= 1e-9 * x1 and abs(step2) <= 1e-9 * x2:
-            return _newton_state(joint, angle, (x1, x2), (q1, q2), (k1, k2),
-                                 (slope1, slope2))
+            return _newton_state(joint, angle, (x1, x2), (q1, q2), (k1, k2))
     return None
 
 
 def _newton_start(c, length: float):
     """``(lowest, first)`` wall angle [rad] of the Newton search of one muscle.
 
-    The lowest is where its fibres tighten, from the series of solve's start (below the
-    exact angle by at most 7e-4 at 10 % contraction); the first is 0.3 of the way from
-    there to about where the fibres reach their limit, from the strain's series
-    (l / l0) (1 + phi^2 / 6) - 1.
+    The lowest is where its fibres tighten, the solves' own start (below the exact
+    angle by at most 7e-4 at 10 % contraction); the first is 0.3 of the way from there
+    to about where the fibres reach their limit, from the strain's series.
     """
-    contraction = max((c.initial_length - length) / c.initial_length, 0.0)
-    lowest = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
-    limit = math.sqrt(6.0 * max((1.0 + c.max_fibre_strain) * c.initial_length / length
-                                - 1.0, 0.0))
-    return lowest, lowest + 0.3 * max(min(limit, _HALF_PI) - lowest, 0.0)
+    lowest = slack_angle(c, length)
+    limit = _series_strain_angle(c, length, c.max_fibre_strain)
+    return lowest, lowest + 0.3 * max(limit - lowest, 0.0)
 
 
 def _branch_point(c, length: float, phi: float, with_force: bool = True):
@@ -655,7 +653,7 @@ def _branch_point(c, length: float, phi: float, with_force: bool = True):
     return point, force_sensitivities(c, point.pressure, length, phi, point)[0]
 
 
-def _newton_state(joint, angle, x, points, k, slopes):
+def _newton_state(joint, angle, x, points, k):
     """The converged Newton point as a JointState, or None where it is not the answer."""
     muscles = (joint.flexor, joint.extensor)
     for params, q in zip(muscles, points):

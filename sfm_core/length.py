@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from .params import MuscleParameters
-from .results import Equilibrium, Status, as_float
+from .results import Equilibrium, Status, scalar_floats
 from .solve import MAX_ITERATIONS, solve_force, stiffness
 
 _TOLERANCE = 4.0 * np.finfo(float).eps
@@ -35,9 +35,15 @@ def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
         The forward solution at the length found (``length`` [m]). UNREACHABLE where
         no length up to the fibres' reach carries the load at this pressure;
         INVALID_INPUT for a non-finite pressure or a negative or non-finite load.
+
+    Raises
+    ------
+    TypeError
+        For inputs that are not numbers (as the other solves).
     """
-    if np.ndim(pressure) == 0 and np.ndim(force) == 0:
-        return _length_scalar(params, as_float(pressure), as_float(force))
+    scalars = scalar_floats(pressure, force)
+    if scalars is not None:
+        return _length_scalar(params, *scalars)
     p, f = np.broadcast_arrays(np.asarray(pressure, dtype=float), np.asarray(force, float))
     records = [_length_scalar(params, a, b) for a, b in zip(p.flat, f.flat)]
     *values, status = (np.reshape(v, p.shape) for v in zip(*records))

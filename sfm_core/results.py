@@ -11,6 +11,8 @@ import enum
 import math
 from typing import Any, NamedTuple
 
+import numpy as np
+
 
 class Status(enum.IntEnum):
     """Outcome of a solve.
@@ -187,3 +189,26 @@ def as_float(value) -> float:
         return float(value)
     except OverflowError:
         return math.inf if value > 0 else -math.inf
+
+
+def scalar_floats(*values):
+    """The solve inputs as floats if every one is a scalar, else None (arrays).
+
+    Raises
+    ------
+    TypeError
+        For a value that is not a number or an array of numbers.
+    """
+    for value in values:
+        if type(value) is not float:
+            break
+    else:
+        return values
+    for value in values:
+        if not isinstance(value, (int, float, np.number)) and (
+                value is None or isinstance(value, (str, bytes))
+                or np.asarray(value).dtype.kind not in 'biuf'):
+            raise TypeError(f'expected a number or an array of numbers, got {value!r}')
+    if all(np.ndim(value) == 0 for value in values):
+        return tuple(as_float(value) for value in values)
+    return None

@@ -31,7 +31,7 @@ import numpy as np
 
 from .equilibrium import curve_point, force_sensitivities, state
 from .params import ModelConstants, MuscleParameters
-from .results import Equilibrium, Status, Stiffness, as_float
+from .results import Equilibrium, Status, Stiffness, scalar_floats
 
 #: Iterations allowed before a solve reports ``NOT_CONVERGED``.
 MAX_ITERATIONS = 200
@@ -205,8 +205,8 @@ def _first_root(c, length, by_force, level, lo, point, hi):
     return _FAILED, x, _NAN, _NAN
 
 
-def _slack_end(c, length, with_force):
-    """``(phi, curve point)`` where the search starts.
+def slack_angle(c, length):
+    """The wall angle [rad] where the searches start.
 
     That is the straight tube, or for l < l0 an angle at or below phi0, where the fibres
     tighten (sin phi0 / phi0 = l / l0). The angle is the inverse of sin(phi) / phi =
@@ -214,10 +214,13 @@ def _slack_end(c, length, with_force):
     contraction, 7e-4 at 10 %: the fibres are slack there, so a root before it has
     T < 0, and a root after it with T <= 0 is reported slack by the record.
     """
-    if length >= c.initial_length:
-        return 0.0, curve_point(c, length, 0.0, with_force)
-    contraction = (c.initial_length - length) / c.initial_length
-    phi = min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
+    contraction = max((c.initial_length - length) / c.initial_length, 0.0)
+    return min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
+
+
+def _slack_end(c, length, with_force):
+    """``(phi, curve point)`` at the :func:`slack_angle`."""
+    phi = slack_angle(c, length)
     return phi, curve_point(c, length, phi, with_force)
 
 
@@ -356,23 +359,6 @@ def _run(loop_name, params, *inputs, rows=12, with_status=True):
 
 # -- public entry points ---------------------------------------------------------------
 
-def _scalars(*values):
-    """The values as floats if every one is a scalar, else None; TypeError for non-numbers."""
-    for value in values:
-        if type(value) is not float:
-            break
-    else:
-        return values
-    for value in values:
-        if not isinstance(value, (int, float, np.number)) and (
-                value is None or isinstance(value, (str, bytes))
-                or np.asarray(value).dtype.kind not in 'biuf'):
-            raise TypeError(f'expected a number or an array of numbers, got {value!r}')
-    if all(np.ndim(value) == 0 for value in values):
-        return tuple(as_float(value) for value in values)
-    return None
-
-
 _STATUSES = tuple(Status)
 
 
@@ -400,7 +386,7 @@ def solve_force(params: MuscleParameters, pressure, length) -> Equilibrium:
         give INVALID_INPUT (no exception), so one bad point of an array does not spoil
         the others. TypeError for inputs that are not numbers.
     """
-    scalars = _scalars(pressure, length)
+    scalars = scalar_floats(pressure, length)
     if scalars is not None:
         return _scalar_record(forward_kernel(params.constants, *scalars))
     return _run('forward_loop', params, pressure, length)
@@ -429,7 +415,7 @@ def solve_pressure(params: MuscleParameters, force, length,
         no pressure up to ``max_pressure`` gives it; INVALID_INPUT for a non-finite or
         negative target, a bad length or bound.
     """
-    scalars = _scalars(force, length, max_pressure)
+    scalars = scalar_floats(force, length, max_pressure)
     if scalars is not None:
         return _scalar_record(inverse_kernel(params.constants, *scalars))
     return _run('inverse_loop', params, force, length, max_pressure)
@@ -469,7 +455,7 @@ def stiffness(params: MuscleParameters, equilibrium: Equilibrium) -> Stiffness:
         ``force_per_length`` [N/m] and ``force_per_pressure`` [N/Pa = m^2].
     """
     values = (equilibrium.pressure, equilibrium.length, equilibrium.phi)
-    scalars = _scalars(*values)
+    scalars = scalar_floats(*values)
     if scalars is not None:
         return Stiffness(*sensitivity_kernel(params.constants, *scalars))
     return Stiffness(*_run('sensitivity_loop', params, *values, rows=2, with_status=False))
