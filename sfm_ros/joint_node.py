@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
@@ -87,6 +87,7 @@ class JointNode(ModelNode):
                 self.declare_parameter(f'{muscle}.{spec.name}', prototype[muscle][spec.name],
                                        spec_descriptor(spec, f'{muscle}: '))
         self._apply_parameters(())
+        conversions.check_settings(self._settings)   # as the muscle node: refused at start
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -99,7 +100,6 @@ class JointNode(ModelNode):
         self._stiffness_pub = self.create_publisher(Float64, 'stiffness', OUTPUT_QOS)
         self._command_pubs = {m: self.create_publisher(FluidPressure, f'{m}/pressure_command',
                                                        OUTPUT_QOS) for m in MUSCLES}
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         guarded = self.guarded
         self.create_subscription(JointState, 'joint_states', guarded(self._on_joint_states),
                                  SENSOR_QOS)
@@ -109,7 +109,7 @@ class JointNode(ModelNode):
                 SENSOR_QOS)
         self.create_subscription(JointTarget, 'target', guarded(self._on_target), SENSOR_QOS)
         self.create_service(JointPressures, 'joint_pressures', guarded(self._joint_pressures))
-        self.create_timer(1.0, guarded(self._publish_diagnostics))
+        self.start_diagnostics()
         self.get_logger().info(
             f'serving the joint {self._settings["joint_name"]!r} (r = '
             f'{self._joint.pulley_radius} m, pressure reference: '
@@ -121,11 +121,8 @@ class JointNode(ModelNode):
         """Accept a change only if the whole resulting parameter set is valid."""
         values = {name: self.get_parameter(name).value for name in SCHEMA.required}
         values.update({p.name: p.value for p in parameters})
-        reference = values.get('pressure_reference')
         try:
-            if reference is not None and reference not in conversions.PRESSURE_REFERENCES:
-                raise ValueError(f"pressure_reference = {reference!r}: expected one of "
-                                 f"{', '.join(conversions.PRESSURE_REFERENCES)}")
+            conversions.check_settings(values)
             joint_from_flat(values)
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
@@ -180,9 +177,7 @@ class JointNode(ModelNode):
         if error:
             self.warn(f'target ({message.torque} N m, {message.stiffness} N m/rad): {error}')
             return
-        stamp = message.header.stamp
-        if stamp.sec == 0 and stamp.nanosec == 0:
-            stamp = self.now()
+        stamp = self.stamp_or(message.header.stamp, self.get_clock().now())
         for muscle, pressure in zip(MUSCLES, (state.flexor_pressure, state.extensor_pressure)):
             self._command_pubs[muscle].publish(conversions.pressure_message(
                 pressure, self._settings['pressure_reference'],
@@ -219,35 +214,25 @@ class JointNode(ModelNode):
 
     # -- diagnostics -------------------------------------------------------------------
 
-    def _publish_diagnostics(self) -> None:
-        level, message = self._diagnosis()
-        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
-                                  message=message, hardware_id='sfm_muscle')
+    def _diagnostic_values(self):
         state = self._last[0] if self._last is not None else None
-        if state is not None:
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-                ('angle [rad]', state.angle), ('torque [N m]', state.torque),
+        if state is None:
+            return ()
+        return (('angle [rad]', state.angle), ('torque [N m]', state.torque),
                 ('stiffness [N m/rad]', state.stiffness),
                 ('flexor pressure [Pa]', state.flexor_pressure),
                 ('extensor pressure [Pa]', state.extensor_pressure),
-                ('status', state.status.label))]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.now()
-        self._diagnostics_pub.publish(array)
+                ('status', state.status.label))
 
     def _diagnosis(self):
-        if self._fault is not None:
-            return DiagnosticStatus.ERROR, self._fault
         if self._last is None:
             return DiagnosticStatus.WARN, 'waiting for joint_states and both pressures'
         state, error = self._last
         if error:
             return DiagnosticStatus.ERROR, error
-        timeout = self._settings['input_timeout']
-        now = self.get_clock().now()
-        for name, time in self._times.items():
-            if (now - time).nanoseconds * 1e-9 > timeout:
-                return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
+        stale = self.stale(self._times, self._settings['input_timeout'])
+        if stale:
+            return stale
         return conversions.diagnostic_level(state.status), _explain(self._joint, state)
 
 

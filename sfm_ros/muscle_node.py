@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
@@ -68,7 +68,7 @@ class MuscleNode(ModelNode):
                                    spec_descriptor(spec))
         self._muscle = self._muscle_from_parameters()
         self._read_settings()
-        self._check_settings(self._settings)
+        conversions.check_settings(self._settings)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -81,7 +81,6 @@ class MuscleNode(ModelNode):
         self._state_pub = self.create_publisher(MuscleState, 'state', OUTPUT_QOS)
         self._command_pub = self.create_publisher(FluidPressure, 'pressure_command',
                                                   OUTPUT_QOS)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         guarded = self.guarded
         self.create_subscription(FluidPressure, 'pressure', guarded(self._on_pressure),
                                  SENSOR_QOS)
@@ -91,7 +90,7 @@ class MuscleNode(ModelNode):
         self.create_service(InversePressure, 'inverse_pressure',
                             guarded(self._inverse_pressure))
         self.create_service(PredictForce, 'predict_force', guarded(self._predict_force))
-        self.create_timer(1.0, guarded(self._publish_diagnostics))
+        self.start_diagnostics()
         self.get_logger().info(
             f'serving the muscle model (l0 = {self._muscle.initial_length} m, '
             f'pressure reference: {self._setting("pressure_reference")})')
@@ -109,19 +108,12 @@ class MuscleNode(ModelNode):
         return MuscleParameters.from_mapping(
             {spec.name: self.get_parameter(spec.name).value for spec in PARAMETER_SPECS})
 
-    @staticmethod
-    def _check_settings(settings):
-        reference = settings.get('pressure_reference')
-        if reference is not None and reference not in conversions.PRESSURE_REFERENCES:
-            raise ValueError(f"pressure_reference = {reference!r}: expected one of "
-                             f"{', '.join(conversions.PRESSURE_REFERENCES)}")
-
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the whole resulting parameter set is valid."""
         changes = {p.name: p.value for p in parameters}
         model = {k: v for k, v in changes.items() if k in SPECS_BY_NAME}
         try:
-            self._check_settings(changes)
+            conversions.check_settings(changes)
             if model:
                 self._muscle.replace(**model)
         except ValueError as error:
@@ -141,10 +133,7 @@ class MuscleNode(ModelNode):
             message.fluid_pressure, self._setting('pressure_reference'),
             self._setting('ambient_pressure'))
         self._pressure_time = self.get_clock().now()
-        stamp = message.header.stamp
-        if stamp.sec == 0 and stamp.nanosec == 0:
-            stamp = self._pressure_time.to_msg()
-        self._update(stamp)
+        self._update(self.stamp_or(message.header.stamp, self._pressure_time))
 
     def _on_length(self, message: Float64) -> None:
         self._length = conversions.measured_length(message.data)
@@ -225,30 +214,21 @@ class MuscleNode(ModelNode):
 
     # -- diagnostics -------------------------------------------------------------------
 
-    def _publish_diagnostics(self) -> None:
-        level, message = self._diagnosis()
-        status = DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}',
-                                  message=message, hardware_id='sfm_muscle')
-        if self._last is not None:
-            record = self._last[0]
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-                ('pressure [Pa]', record.pressure), ('length [m]', record.length),
+    def _diagnostic_values(self):
+        if self._last is None:
+            return ()
+        record = self._last[0]
+        return (('pressure [Pa]', record.pressure), ('length [m]', record.length),
                 ('force [N]', record.force), ('max_strain [1]', record.max_strain),
-                ('status', Status(int(record.status)).label))]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.now()
-        self._diagnostics_pub.publish(array)
+                ('status', Status(int(record.status)).label))
 
     def _diagnosis(self):
-        if self._fault is not None:
-            return DiagnosticStatus.ERROR, self._fault
         if self._last is None:
             return DiagnosticStatus.WARN, 'waiting for pressure and length'
-        timeout = self._setting('input_timeout')
-        now = self.get_clock().now()
-        for name, time in (('pressure', self._pressure_time), ('length', self._length_time)):
-            if (now - time).nanoseconds * 1e-9 > timeout:
-                return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
+        stale = self.stale({'pressure': self._pressure_time, 'length': self._length_time},
+                           self._setting('input_timeout'))
+        if stale:
+            return stale
         status = Status(int(self._last[0].status))
         return conversions.diagnostic_level(status), f'{status.label}: {status.meaning}'
 

@@ -15,6 +15,7 @@ import traceback
 from typing import Callable, NamedTuple
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -72,7 +73,12 @@ def spec_descriptor(spec: ParameterSpec, prefix: str = '') -> ParameterDescripto
 
 
 class ModelNode(Node):
-    """A node whose callbacks cannot end it, with throttled warnings."""
+    """A node whose callbacks cannot end it, with throttled warnings and diagnostics.
+
+    A subclass gives ``_diagnosis()`` (level, message: what its inputs and results
+    say) and ``_diagnostic_values()`` (name, value pairs) and calls
+    :meth:`start_diagnostics`; a failed callback is ERROR until one succeeds.
+    """
 
     def __init__(self, node_name: str, settings, **kwargs):
         super().__init__(node_name, **kwargs)
@@ -108,6 +114,37 @@ class ModelNode(Node):
                         setattr(response, name, math.nan)
                 return response
         return guarded
+
+    def start_diagnostics(self) -> None:
+        """Publish the node's diagnosis on ``/diagnostics`` at 1 Hz."""
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self.guarded(self._publish_diagnostics))
+
+    def _publish_diagnostics(self) -> None:
+        level, message = ((DiagnosticStatus.ERROR, self._fault) if self._fault is not None
+                          else self._diagnosis())
+        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
+                                  message=message, hardware_id='sfm_muscle')
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self._diagnostic_values()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.now()
+        self._diagnostics_pub.publish(array)
+
+    def stale(self, times, timeout: float):
+        """``(WARN, why)`` for the first of ``times`` ({input: Time}) older than ``timeout`` [s].
+
+        None where every input is fresh.
+        """
+        now = self.get_clock().now()
+        for name, time in times.items():
+            if (now - time).nanoseconds * 1e-9 > timeout:
+                return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
+        return None
+
+    @staticmethod
+    def stamp_or(stamp, arrival):
+        """A message's stamp, or its ``arrival`` (an rclpy Time) where the sender left it 0."""
+        return arrival.to_msg() if stamp.sec == 0 and stamp.nanosec == 0 else stamp
 
     def warn(self, text: str) -> None:
         """A warning, at most one per WARN_PERIOD from the same call site."""

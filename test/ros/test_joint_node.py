@@ -284,3 +284,11 @@ def test_a_hostile_stream_leaves_the_node_serving(joint_node, probe, joint):
                for c in inputs.commands for m in c)
     # and the next valid inputs get the core's values
     inputs.send(-0.2, 1.5 * BAR, 2.5 * BAR, joint_forward(joint, -0.2, 1.5 * BAR, 2.5 * BAR))
+
+
+def test_a_pressure_reference_it_does_not_know_is_refused_at_start(ros_context):
+    # it used to start and read every pressure as gauge
+    node = start('/bad_reference', '-p', 'pressure_reference:=absolut')
+    output, _ = node.process.communicate(timeout=30)
+    assert node.process.returncode == 2, output
+    assert '[FATAL]' in output and "pressure_reference = 'absolut'" in output, output
