@@ -188,12 +188,16 @@ def _parameters(args) -> MuscleParameters:
     return params.replace(**dict(args.set)) if args.set else params
 
 
-def _check_inputs(**inputs: float) -> None:
-    """Refuse inputs no solve can use, naming the option, the value and the rule."""
+def _check_inputs(rule: str | None = None, **inputs: float) -> None:
+    """Refuse inputs no solve can use, naming the option, the value and the rule.
+
+    Each input's rule is the solve input of its name (``pressure``, ``length``, ...), or
+    ``rule`` for all of them (``flexor_pressure`` is a ``pressure``).
+    """
     for name, value in inputs.items():
-        error = input_error(name, value)
+        error = input_error(rule or name, value)
         if error:
-            raise UsageError(f'--{name.replace("_", "-")}{error[len(name):]}')
+            raise UsageError(f'--{name.replace("_", "-")}{error[len(rule or name):]}')
 
 
 def _json_value(value):
@@ -496,9 +500,7 @@ def _joint_map(joint, pair, args) -> Table:
     for name, value in zip(('--flexor-pressure', '--extensor-pressure'), pressures):
         if value is None:
             raise UsageError(f'{name} is required (or --region)')
-        error = input_error('pressure', value)
-        if error:
-            raise UsageError(f'{name}{error[len("pressure"):]}')
+        _check_inputs('pressure', **{name[2:].replace('-', '_'): value})
     angles = args.angles or list(np.linspace(pair.min_angle, pair.max_angle, 13))
     states = joint.joint_forward(pair, np.array(angles), *pressures)
     if args.plot:
