@@ -28,7 +28,7 @@ import numpy as np
 
 from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
 from .params import MuscleParameters, ParameterSpec, check_value, read_parameter_section
-from .results import Equilibrium, Status, scalar_floats
+from .results import Equilibrium, Status, as_float, scalar_floats
 from .solve import equilibrium_at, slack_angle, solve_force, solve_pressure, stiffness
 
 #: Iterations of the co-contraction search before it gives up (NOT_CONVERGED).
@@ -389,6 +389,7 @@ def reachable_region(joint: JointParameters, angle: float, count: int = 21,
     ValueError
         For an angle outside the joint's range or counts below 2.
     """
+    angle = as_float(angle)
     if not (math.isfinite(angle) and joint.min_angle <= angle <= joint.max_angle):
         raise ValueError(f'angle {angle!r} rad: expected one in [{joint.min_angle:g}, '
                          f'{joint.max_angle:g}]')

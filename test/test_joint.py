@@ -7,7 +7,7 @@ import pytest
 
 from sfm_core import Status, solve_force, stiffness
 from sfm_core.joint import (JointParameters, joint_forward, joint_inverse,
-                            least_co_contraction)
+                            least_co_contraction, reachable_region)
 
 BAR = 1e5
 RANGE = math.radians(30.0)
@@ -173,3 +173,9 @@ def test_a_stiffness_in_the_jump_where_the_antagonist_starts_to_pull(joint):
     assert least.stiffness < 52.35 < state.reachable_stiffness < 53.0
     nearest = joint_inverse(joint, 0.1, state.reachable_torque, state.reachable_stiffness)
     assert nearest.status.pulls and nearest.flexor.status.pulls
+
+
+def test_reachable_region_refuses_an_angle_outside_the_range(joint):
+    for angle in (math.nan, math.inf, 0.6, 10 ** 400):
+        with pytest.raises(ValueError, match='expected one in'):
+            reachable_region(joint, angle)
