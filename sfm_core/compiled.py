@@ -29,8 +29,9 @@ from . import equilibrium, solve
 
 logger = logging.getLogger(__name__)
 #: Inlined where they are called (numba's IR inlining): a batch solve runs ~20 % faster.
-_INLINED = {'_halley', '_converged', 'fibre_strain', 'shape_functions', 'curve_point',
-            '_model_step', 'state', '_record', '_precheck', '_slack_end', 'slack_angle'}
+_INLINED = {'_named', '_halley', '_converged', 'fibre_strain', 'shape_functions',
+            'curve_point', '_model_step', 'state', '_record', '_precheck', '_slack_end',
+            'slack_angle'}
 
 
 @functools.lru_cache(maxsize=None)
@@ -62,6 +63,8 @@ def _compiled_solve():
                     cache=True, error_model='numpy', parallel=name.endswith('_loop'),
                     inline='always' if name in _INLINED else 'never')(value)
                 setattr(module, name, compiled[name])
+    # named records by a class call (equilibrium._named), the form numba compiles
+    modules[equilibrium]._new_named = compiled['_named']
     # solve's own references to what it imported from equilibrium
     for name, value in list(vars(jit_solve).items()):
         if inspect.isfunction(value) and value.__module__ == equilibrium.__name__:

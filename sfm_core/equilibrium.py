@@ -42,6 +42,16 @@ from .params import ModelConstants, MuscleParameters
 SMALL_ANGLE = 0.25
 
 
+def _named(cls, fields):
+    """The named tuple ``cls`` of a tuple of its ``fields``, as numba compiles it."""
+    return cls(*fields)
+
+
+# CPython builds them with tuple.__new__: calling the class costs twice as much, a fifth
+# of a curve point (sfm_core.compiled gives the compiled kernel _named back)
+_new_named = tuple.__new__
+
+
 class CurvePoint(NamedTuple):
     """The equilibrium curve of one length at one angle phi, with its slopes."""
 
@@ -109,8 +119,8 @@ def curve_point(c: ModelConstants, length: float, phi: float,
     pressure = resisting * per_pushed
     pressure_slope = (resisting_slope - pressure * pushed_slope) * per_pushed
     if not with_force:
-        return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, math.nan, math.nan,
-                          sin_phi, cos_phi)
+        return _new_named(CurvePoint, (pressure, pressure_slope, pushed, pushed_slope,
+                                       math.nan, math.nan, sin_phi, cos_phi))
     tan_half = sin_phi / (1.0 + cos_phi)
     max_radius = r0 + 0.5 * length * tan_half
     area = math.pi * max_radius * max_radius
@@ -119,8 +129,8 @@ def curve_point(c: ModelConstants, length: float, phi: float,
     force_slope = (count * ef_af * length / l0 * a - pressure_slope * area
                    - 2.0 * math.pi * pressure * max_radius * quarter_length
                    * (1.0 + tan_half * tan_half))
-    return CurvePoint(pressure, pressure_slope, pushed, pushed_slope, force, force_slope,
-                      sin_phi, cos_phi)
+    return _new_named(CurvePoint, (pressure, pressure_slope, pushed, pushed_slope, force,
+                                   force_slope, sin_phi, cos_phi))
 
 
 class State(NamedTuple):
@@ -158,9 +168,10 @@ def state(c: ModelConstants, pressure: float, length: float, phi: float) -> Stat
         h = 0.5 * d_slope - 1.0 / 3.0
     r0 = c.end_cap_radius
     volume = math.pi * length * (r0 * r0 + length * (0.5 * r0 * d + 0.25 * length * h))
-    return State(0.5 * length / sin_phi, length * (1.0 + b_minus_1), tension, force,
-                 max_radius, (max_radius - c.chamber_radius) / c.chamber_radius, strain,
-                 volume)
+    return _new_named(State, (0.5 * length / sin_phi, length * (1.0 + b_minus_1), tension,
+                              force, max_radius,
+                              (max_radius - c.chamber_radius) / c.chamber_radius, strain,
+                              volume))
 
 
 def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: float,
