@@ -168,7 +168,8 @@ def _joint_parser(commands, output) -> None:
                                  help='the two pressures for a torque and a stiffness')
     inverse.add_argument('--angle', type=float, required=True, help='[rad]')
     inverse.add_argument('--torque', type=float, required=True, help='[N m]')
-    inverse.add_argument('--stiffness', type=float, required=True, help='[N m/rad]')
+    inverse.add_argument('--stiffness', type=float,
+                         help='[N m/rad] (default: the least co-contraction)')
     joint_map = actions.add_parser(
         'map', parents=[common, output],
         help='torque and stiffness over the angle range at two pressures, or (with '
@@ -463,23 +464,44 @@ def _joint(args):
     pair = joint.load_joint(args.params)
     if args.joint_command == 'map':
         return _joint_map(joint, pair, args)
+    if not pair.min_angle <= args.angle <= pair.max_angle:          # NaN included
+        raise UsageError(f'--angle = {args.angle!r} rad: {_angle_rule(pair)}')
     if args.joint_command == 'forward':
+        _check_inputs('pressure', flexor_pressure=args.flexor_pressure,
+                      extensor_pressure=args.extensor_pressure)
         state = joint.joint_forward(pair, args.angle, args.flexor_pressure,
                                     args.extensor_pressure)
     else:
-        state = joint.joint_inverse(pair, args.angle, args.torque, args.stiffness)
+        for option, value, unit in (('--torque', args.torque, 'N m'),
+                                    ('--stiffness', args.stiffness, 'N m/rad')):
+            if value is not None and not math.isfinite(value):
+                raise UsageError(f'{option} = {value!r} {unit}: must be finite')
+        state = (joint.least_co_contraction(pair, args.angle, args.torque)
+                 if args.stiffness is None
+                 else joint.joint_inverse(pair, args.angle, args.torque, args.stiffness))
     values = {name: getattr(state, name) for name in (
         'angle', 'torque', 'stiffness', 'flexor_pressure', 'extensor_pressure',
         'reachable_torque', 'reachable_stiffness')}
-    values.update(flexor_force=state.flexor.force, extensor_force=state.extensor.force,
-                  status=state.status.label)
+    for name in ('flexor', 'extensor'):
+        record = getattr(state, name)
+        # a slack muscle, or one that cannot pull, pulls 0 N on the pulley
+        idle = record.status in (Status.SLACK, Status.NO_PULL)
+        values[f'{name}_force'] = 0.0 if idle else record.force
+        values[f'{name}_status'] = record.status.label
+    values['status'] = state.status.label
     return values
+
+
+def _angle_rule(pair) -> str:
+    """What an angle of the joint ``pair`` must be, in words."""
+    return f"an angle in the joint's range [{pair.min_angle:g}, {pair.max_angle:g}] rad"
 
 
 def _joint_map(joint, pair, args) -> Table:
     """``sfm joint map``: the curves over angle, or the reachable regions."""
+    # a grid's ends may lie past the range's by rounding (--angles=-0.5236:0.5236:25)
     _check_grid('--angles', args.angles or (), pair.min_angle - 1e-12, pair.max_angle + 1e-12,
-                f"an angle in the joint's range [{pair.min_angle:g}, {pair.max_angle:g}] rad")
+                _angle_rule(pair))
     if args.plot:
         _writable('--plot', args.plot)
     pressures = (args.flexor_pressure, args.extensor_pressure)

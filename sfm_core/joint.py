@@ -184,7 +184,8 @@ class JointState(NamedTuple):
     flexor_pressure, extensor_pressure : float [Pa]
         Gauge pressures (NaN where a solve found none).
     flexor, extensor : Equilibrium
-        Each muscle's equilibrium.
+        Each muscle's equilibrium (NaN values and the joint's status where a solve found
+        no pressures, or the angle is invalid).
     reachable_torque, reachable_stiffness : float [N m], [N m/rad]
         For an inverse solve, the reachable target nearest the one asked for (the target
         itself where it is reachable).
@@ -467,7 +468,8 @@ def least_co_contraction(joint: JointParameters, angle, torque,
 
 def _unusable(joint, angle, status) -> JointState:
     nan = math.nan
-    record = solve_force(joint.flexor, nan, nan)          # an INVALID_INPUT record
+    # both muscles' records: NaN values, and the joint's status (the reason for them)
+    record = solve_force(joint.flexor, nan, nan)._replace(status=status)
     return JointState(angle, nan, nan, nan, nan, record, record, nan, nan, status)
 
 

@@ -311,3 +311,39 @@ def test_joint_map_region_and_plots(capsys, tmp_path):
 def test_joint_map_refusals(capsys, arguments, fragment):
     assert main(['joint', 'map', *arguments]) == 2
     assert fragment in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('arguments, fragment', [
+    (['forward', '--angle', 'nan', '--flexor-pressure', '1e5', '--extensor-pressure', '1e5'],
+     "--angle = nan rad: an angle in the joint's range"),
+    (['forward', '--angle', '0.6', '--flexor-pressure', '1e5', '--extensor-pressure', '1e5'],
+     "--angle = 0.6 rad: an angle in the joint's range"),
+    (['forward', '--angle', '0.1', '--flexor-pressure', '1e5', '--extensor-pressure', 'inf'],
+     '--extensor-pressure = inf Pa: must be finite'),
+    (['inverse', '--angle', '-1', '--torque', '1'], "--angle = -1.0 rad"),
+    (['inverse', '--angle', '0.1', '--torque', 'nan'], '--torque = nan N m: must be finite'),
+    (['inverse', '--angle', '0.1', '--torque', '1', '--stiffness', '-inf'],
+     '--stiffness = -inf N m/rad: must be finite'),
+])
+def test_joint_state_refusals(capsys, arguments, fragment):
+    # bad input is refused in one line with exit 2, as the muscle's commands do, not
+    # answered with an invalid_input state
+    assert main(['joint', *arguments]) == 2
+    captured = capsys.readouterr()
+    assert fragment in captured.err and captured.out == ''
+
+
+def test_joint_inverse_without_stiffness_is_the_least_co_contraction(capsys):
+    from sfm_core.joint import least_co_contraction, load_joint
+    out = run_json(capsys, 'joint', 'inverse', '--angle', '0.1', '--torque', '2', '--json')
+    least = least_co_contraction(load_joint(), 0.1, 2.0)
+    assert out['flexor_pressure'] == least.flexor_pressure
+    assert out['stiffness'] == least.stiffness
+    # the extensor, at 0 Pa, is slack: it pulls 0 N, and says why
+    assert out['extensor_pressure'] == 0.0
+    assert (out['extensor_force'], out['extensor_status']) == (0.0, 'slack')
+    assert out['flexor_force'] == pytest.approx(2.0 / load_joint().pulley_radius)
+    assert main(['joint', 'inverse', '--angle', '0.1', '--torque', '200', '--json']) == 3
+    out = json.loads(capsys.readouterr().out)
+    assert out['status'] == out['flexor_status'] == 'unreachable'
+    assert out['flexor_force'] is None and out['reachable_torque'] < 200

@@ -84,6 +84,9 @@ def test_targets_outside_the_reachable_region_give_the_nearest_reachable(joint):
         state = joint_inverse(joint, 0.1, torque, stiff)
         assert state.status is Status.UNREACHABLE
         assert math.isnan(state.flexor_pressure) and math.isnan(state.extensor_pressure)
+        # the muscles' records say why they hold no values
+        assert state.flexor.status is state.extensor.status is Status.UNREACHABLE
+        assert math.isnan(state.flexor.force) and math.isnan(state.extensor.phi)
         nearest = joint_inverse(joint, 0.1, state.reachable_torque, state.reachable_stiffness)
         assert nearest.status.pulls, (torque, stiff, nearest)
         assert nearest.torque == pytest.approx(state.reachable_torque, rel=1e-9, abs=1e-9)
@@ -94,7 +97,8 @@ def test_targets_outside_the_reachable_region_give_the_nearest_reachable(joint):
 
 def test_bad_inputs(joint, prototype):
     assert joint_forward(joint, 2.0, BAR, BAR).status is Status.INVALID_INPUT
-    assert joint_inverse(joint, math.nan, 1.0, 50.0).status is Status.INVALID_INPUT
+    state = joint_inverse(joint, math.nan, 1.0, 50.0)
+    assert state.status is state.flexor.status is Status.INVALID_INPUT
     assert least_co_contraction(joint, 0.0, 1.0, -1.0).status is Status.INVALID_INPUT
     for changes, fragment in [({'pulley_radius': 0.0}, 'pulley_radius'),
                               ({'min_angle': 1.0, 'max_angle': 0.5}, 'angle range'),
