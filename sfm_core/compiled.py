@@ -1,7 +1,7 @@
 """The solver kernel compiled by numba, for array solves; imported only by them.
 
 numba resolves the functions a compiled function calls through that function's module
-globals, so the kernel modules (:mod:`sfm_core.equilibrium`, :mod:`sfm_core.solve`) are
+globals, so the kernel modules (:mod:`sfm_core.equilibrium`, :mod:`sfm_core.kernel`) are
 loaded a second time under private names and every function of theirs is replaced
 there by its compiled version: the same source, compiled as it is, while the modules
 that Python imports stay plain (the scalar path and the tests' interpreted runs use
@@ -13,7 +13,7 @@ inlined into its callers. Divisions follow IEEE rules (``error_model='numpy'``) 
 than raising: the plain kernel, held by the fuzz test never to divide by zero, needs no
 check there, and the checks cost 5 % of a solve.
 
-Where numba cannot be imported, :func:`kernel` returns the plain Python loops after one
+Where numba cannot be imported, :func:`loop` returns the plain Python loops after one
 warning: the same answers, far slower.
 """
 
@@ -25,18 +25,17 @@ import inspect
 import logging
 import sys
 
-from . import equilibrium, solve
+from . import equilibrium, kernel
 
 logger = logging.getLogger(__name__)
 #: Inlined where they are called (numba's IR inlining): a batch solve runs ~20 % faster.
 _INLINED = {'_named', '_halley', '_converged', 'fibre_strain', 'shape_functions',
-            'curve_point', '_model_step', 'state', '_record', '_precheck', '_slack_end',
-            'slack_angle'}
+            'curve_point', '_model_step', 'state', '_record', '_precheck', 'slack_angle'}
 
 
 @functools.lru_cache(maxsize=None)
-def _compiled_solve():
-    """The :mod:`solve` module loaded again with every function compiled, or None."""
+def _compiled_kernel():
+    """The :mod:`kernel` module loaded again with every function compiled, or None."""
     try:
         import numba
     except ImportError as error:
@@ -44,7 +43,7 @@ def _compiled_solve():
                        'interpreted, about a hundred times slower', error)
         return None
     modules = {}
-    for source in (equilibrium, solve):
+    for source in (equilibrium, kernel):
         name = f'{__package__}._jit_{source.__name__.rsplit(".", 1)[-1]}'
         spec = importlib.util.spec_from_file_location(name, source.__file__)
         module = importlib.util.module_from_spec(spec)
@@ -53,8 +52,8 @@ def _compiled_solve():
         sys.modules[name] = module
         spec.loader.exec_module(module)
         modules[source] = module
-    jit_solve = modules[solve]
-    jit_solve._points = numba.prange
+    jit_kernel = modules[kernel]
+    jit_kernel._points = numba.prange
     compiled = {}
     for source, module in modules.items():
         for name, value in list(vars(module).items()):
@@ -65,14 +64,14 @@ def _compiled_solve():
                 setattr(module, name, compiled[name])
     # named records by a class call (equilibrium._named), the form numba compiles
     modules[equilibrium]._new_named = compiled['_named']
-    # solve's own references to what it imported from equilibrium
-    for name, value in list(vars(jit_solve).items()):
+    # the kernel's own references to what it imported from equilibrium
+    for name, value in list(vars(jit_kernel).items()):
         if inspect.isfunction(value) and value.__module__ == equilibrium.__name__:
-            setattr(jit_solve, name, compiled[name])
-    return jit_solve
+            setattr(jit_kernel, name, compiled[name])
+    return jit_kernel
 
 
-def kernel(name: str):
-    """The array loop ``name`` of :mod:`solve` (``'forward_loop'``, ...), compiled."""
-    module = _compiled_solve()
-    return getattr(module if module is not None else solve, name)
+def loop(name: str):
+    """The array loop ``name`` of :mod:`kernel` (``'forward_loop'``, ...), compiled."""
+    module = _compiled_kernel()
+    return getattr(module if module is not None else kernel, name)

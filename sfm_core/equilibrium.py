@@ -47,8 +47,8 @@ def _named(cls, fields):
     return cls(*fields)
 
 
-# CPython builds them with tuple.__new__: calling the class costs twice as much, a fifth
-# of a curve point (sfm_core.compiled gives the compiled kernel _named back)
+# in CPython tuple.__new__, at half the cost of a class call (a fifth of a curve point);
+# sfm_core.compiled gives the compiled kernel _named back
 _new_named = tuple.__new__
 
 

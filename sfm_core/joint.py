@@ -29,7 +29,8 @@ import numpy as np
 from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
 from .params import MuscleParameters, ParameterSpec, check_value, read_parameter_section
 from .results import Equilibrium, Status, as_float, scalar_floats
-from .solve import equilibrium_at, slack_angle, solve_force, solve_pressure, stiffness
+from .kernel import slack_angle
+from .solve import equilibrium_at, solve_force, solve_pressure, stiffness
 
 #: Iterations of the co-contraction search before it gives up (NOT_CONVERGED).
 MAX_ITERATIONS = 100

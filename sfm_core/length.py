@@ -8,7 +8,8 @@ import numpy as np
 
 from .params import MuscleParameters
 from .results import Equilibrium, Status, scalar_floats
-from .solve import MAX_ITERATIONS, solve_force, stiffness
+from .kernel import MAX_ITERATIONS
+from .solve import solve_force, stiffness
 
 _TOLERANCE = 4.0 * np.finfo(float).eps
 

@@ -14,7 +14,7 @@ import pytest
 
 from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, solve_force, solve_length,
                       solve_pressure, stiffness, threshold_pressure)
-from sfm_core import compiled, solve
+from sfm_core import compiled, kernel
 from sfm_core.joint import JointParameters, joint_forward, joint_inverse, least_co_contraction
 
 HOSTILE = [math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, 2.2e-308, 1e-300, 1e30, 1e300,
@@ -114,7 +114,7 @@ def test_the_compiled_and_the_interpreted_kernel_agree():
         for name, inputs in (('forward_loop', (p, length)),
                              ('inverse_loop', (force, length, bound))):
             outputs = []
-            for loop in (getattr(solve, name), compiled.kernel(name)):
+            for loop in (getattr(kernel, name), compiled.loop(name)):
                 out, status = np.empty((12, p.size)), np.empty(p.size, dtype=np.int8)
                 loop(muscle.constants, *inputs, out, status)
                 outputs.append((out, status))

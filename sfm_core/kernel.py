@@ -1,0 +1,333 @@
+"""The solver kernel: one search along the equilibrium curve, written once on floats.
+
+Plain Python over :mod:`math`, run as it is for floats (:mod:`sfm_core.solve`) and
+compiled by numba for arrays (:mod:`sfm_core.compiled`, the ``*_loop`` functions). Both
+solves are root finds along the equilibrium curve of one length
+(:func:`sfm_core.equilibrium.curve_point`): forward where its pressure is p, inverse
+where its force is F. The physical equilibrium is the one reached continuously from the
+straight tube, so the search wants the *first*:
+
+* The curve starts at phi = 0 at the inflation pressure K_r / r0 (below it no barrel
+  opens: ``SLACK``); for l < l0 the fibres are slack up to phi0 (sin phi0 / phi0 =
+  l / l0), and a root there is ``SLACK`` too.
+* Its pressure then rises to at most one peak (past it lies a spurious root with the
+  wall over-stretched). The domain ends at phi = pi / 2, where the wall leaves the caps
+  perpendicular to the axis: the arc would fold back past it (``NO_EQUILIBRIUM``).
+* Its force may first dip (the caps' pressure load grows faster than the fibres'
+  tension near the straight tube), then rises to a peak and falls.
+
+:func:`_first_root` finds the first crossing of such a function: a point below the
+level and rising is a lower end, one below and falling lies past the peak and bounds
+the search, one above brackets the root. Halley steps (Newton with the curvature of
+the last two iterates) inside the bracket, bisection where a step leaves it.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from .equilibrium import curve_point, force_sensitivities, state
+from .params import ModelConstants
+from .results import Status
+
+#: Iterations allowed before a solve reports ``NOT_CONVERGED``.
+MAX_ITERATIONS = 200
+#: Convergence: the error a step leaves, relative to the angle ...
+_TOLERANCE = 4.0 * sys.float_info.epsilon
+#: ... and in absolute terms [rad]: a relative tolerance of a subnormal angle is 0.
+_ANGLE_FLOOR = 1e-300
+#: Steps below this (relative) are local enough for the curvature-based stop.
+_LOCAL_STEP = 1e-6
+#: A search bounded by the peak stops, root-less, once the peak is pinned this close.
+_PEAK_WIDTH = 1e-10
+#: The first probe past a dip of the force, as a share of the search interval.
+_DIP_PROBE = 2.0 ** -10
+_HALF_PI = 0.5 * math.pi
+_NAN = math.nan
+# the kernel compares plain ints (numba compiles it as it is)
+(_OK, _SLACK, _NO_PULL, _STRAIN_LIMIT, _NO_EQUILIBRIUM, _UNREACHABLE, _NOT_CONVERGED,
+ _INVALID_INPUT, _FIBRE_LIMIT) = (int(s) for s in Status)
+# what _first_root finds: the angle (FOUND), none below the upper end (NONE), or gives up
+_FOUND, _NONE, _FAILED = 0, 1, 2
+
+
+def _halley(step, bend):
+    """Newton's step corrected by G''/G' (``bend``, from the last two iterates), if by < 2x."""
+    factor = 1.0 - 0.5 * step * bend
+    return step / factor if 0.5 < factor < 2.0 else step
+
+
+def _converged(step, x, curvature):
+    """True when a Newton step from ``x`` leaves an error below the tolerance.
+
+    The error after it is about curvature / 2 * step^2, trusted for steps below 1e-6 x.
+    """
+    size = abs(step)
+    return size <= _TOLERANCE * x + _ANGLE_FLOOR or (
+        size <= _LOCAL_STEP * x and curvature * size * size <= 2.0 * _TOLERANCE * x)
+
+
+def _model_step(x, g, slope, fibre, sin_x, cos_x):
+    """The first step of a search by pressure: to the root of a model of G at x.
+
+    The fibres' term of G (eq. 4 / l), (S Ef Af / l) (l phi / l0 - sin phi), is most of
+    its curvature, and known: ``fibre`` = S Ef Af / l. The model keeps it exact to
+    third order and the rest linear, m(x + d) = g + g' d + c2 d^2 + c3 d^3 with
+    c2 = fibre sin(x) / 2, c3 = fibre cos(x) / 6 and g = G(x) < 0. Newton on m from the
+    quadratic's root, which the positive cubic term puts right of the cubic's (at x = 0,
+    c2 = 0, from a bound of the cubic alone): m is convex there, so the iterates fall to
+    the root. It lands within ~1e-4 of the root where the fibres hold the barrel.
+    """
+    c2 = 0.5 * fibre * sin_x
+    c3 = fibre * cos_x / 6.0
+    if c2 > 0.0:
+        # the quadratic's positive root, in the form without cancellation (g < 0 < c2)
+        root = math.sqrt(slope * slope - 4.0 * g * c2)
+        d = (root - slope) / (2.0 * c2) if slope < 0.0 else -2.0 * g / (slope + root)
+    elif c3 > 0.0:
+        d = (-g / c3) ** (1.0 / 3.0) + math.sqrt(max(-slope, 0.0) / c3)
+    else:
+        return _NAN
+    for _ in range(8):
+        cubic_slope = slope + d * (2.0 * c2 + 3.0 * d * c3)
+        if not cubic_slope > 0.0:      # only where the model overflows
+            return _NAN
+        step = (g + d * (slope + d * (c2 + d * c3))) / cubic_slope
+        d -= step
+        if abs(step) <= 1e-6 * d:      # far below the model's own error
+            break
+    return x + d
+
+
+def _first_root(c, length, by_force, level, lo, point, hi):
+    """The first angle in [lo, hi] where the curve's pressure (or force) is ``level``.
+
+    ``point`` is the curve at lo. Returns ``(code, phi, pressure, pressure slope)``: the
+    root and the curve's pressure and its slope there (``_FOUND``); or, with ``_NONE``,
+    where the curve stays below the level: its peak, the end it rises to, or lo where it
+    only falls.
+    """
+    g = (point.force if by_force else point.pressure) - level
+    slope = point.force_slope if by_force else point.pressure_slope
+    start, end = lo, hi
+    if g == 0.0:
+        return _FOUND, lo, point.pressure, point.pressure_slope
+    if hi - lo <= _TOLERANCE * hi + _ANGLE_FLOOR:
+        return _NONE, lo, point.pressure, _NAN     # an empty interval
+    # g = sign * (value - level) is < 0 at lo: the search wants its first rise through 0
+    sign = 1.0 if g < 0.0 else -1.0
+    g, slope = sign * g, sign * slope
+    x, x_pressure, x_pressure_slope = lo, point.pressure, point.pressure_slope
+    lo_g = g
+    hi_known = bracketed = False       # hi evaluated; g(hi) >= 0
+    dipping = slope <= 0.0             # g falls from lo: before a dip, or past the peak
+    far_side = False                   # past g's peak: only a root beyond its dip is left
+    curvature, bend = math.inf, 0.0
+    # a search by pressure from below starts with the fibre model's step
+    model_first = not by_force and sign > 0.0
+    for _ in range(MAX_ITERATIONS):
+        step = g / slope if slope > 0.0 else _NAN
+        if bracketed or not (dipping or far_side):
+            if slope > 0.0 and _converged(step, x, curvature):
+                root = x - step
+                if not lo <= root <= hi:
+                    root, step = x, 0.0
+                return _FOUND, root, x_pressure - x_pressure_slope * step, x_pressure_slope
+            new = x - _halley(step, bend)
+            if not lo < new < hi:
+                new = hi if not hi_known else 0.5 * (lo + hi)
+        elif dipping:
+            # g falls from lo: probe further and further right for where it rises
+            new = 0.5 * (lo + hi) if hi_known else min(
+                start + max(4.0 * (x - start), _DIP_PROBE * (end - start)), hi)
+        else:
+            new = hi                   # the far side: only the end can bracket a root
+        if model_first:
+            # the model is of G = P (p(phi) - level), eq. (4) / l, whose fibre term is
+            # S Ef Af (phi / l0 - sin phi / l) exactly
+            model_first = False
+            model = _model_step(x, point.lever * g, point.lever * slope + point.lever_slope * g,
+                                c.fibre_sum / length, point.sin_phi, point.cos_phi)
+            if lo < model < hi:
+                new = model
+        point = curve_point(c, length, new, by_force)
+        if by_force:
+            g_new, slope_new = sign * (point.force - level), sign * point.force_slope
+        else:
+            g_new, slope_new = sign * (point.pressure - level), sign * point.pressure_slope
+        if not (g_new == g_new and slope_new == slope_new):
+            return _FAILED, new, _NAN, _NAN
+        spread = (new - x) * slope_new
+        if spread != 0.0 and x > 0.0:
+            bend = (slope_new - slope) / spread
+            curvature = abs(bend)
+        x, g, slope = new, g_new, slope_new
+        x_pressure, x_pressure_slope = point.pressure, point.pressure_slope
+        if g >= 0.0:
+            hi, hi_known, bracketed, dipping, far_side = x, True, True, False, False
+            if g == 0.0:
+                return _FOUND, x, x_pressure, x_pressure_slope
+        elif far_side:
+            return _NONE, x, x_pressure, _NAN     # the end is below the level too
+        elif dipping:
+            if slope > 0.0:
+                lo, lo_g, dipping = x, g, False  # past the dip: rising
+            elif g <= lo_g:
+                lo, lo_g = x, g                  # still going down the dip
+                if x >= hi:
+                    return _NONE, start, x_pressure, _NAN
+            else:
+                hi, hi_known = x, True           # g rose and fell again in between
+        elif slope > 0.0 or bracketed:
+            lo, lo_g = x, g
+            if x >= hi:
+                return _NONE, x, x_pressure, _NAN  # rising up to the end, still below
+        else:
+            hi, hi_known = x, True               # past the peak, still below
+        if bracketed:
+            if hi - lo <= _TOLERANCE * x + _ANGLE_FLOOR:
+                return _FOUND, x, x_pressure, x_pressure_slope
+        elif hi_known and hi - lo <= (
+                _TOLERANCE if dipping else _PEAK_WIDTH) * hi + _ANGLE_FLOOR:
+            if sign > 0.0 or not by_force:
+                return _NONE, lo, x_pressure, _NAN
+            # the force's curve above the target with its lowest point above it: a
+            # crossing can only come past its rise, where the force falls again
+            x, g, slope = lo, lo_g, 1.0
+            hi, hi_known, far_side = end, False, True
+    return _FAILED, x, _NAN, _NAN
+
+
+def slack_angle(c, length):
+    """The wall angle [rad] where the searches start.
+
+    That is the straight tube, or for l < l0 an angle at or below phi0, where the fibres
+    tighten (sin phi0 / phi0 = l / l0). The angle is the inverse of sin(phi) / phi =
+    1 - phi^2 / 6 + phi^4 / 120 to second order, below phi0 by 1e-7 (relative) at 1 %
+    contraction, 7e-4 at 10 %: the fibres are slack there, so a root before it has
+    T < 0, and a root after it with T <= 0 is reported slack by the record.
+    """
+    contraction = max((c.initial_length - length) / c.initial_length, 0.0)
+    return min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
+
+
+def _record(c, pressure, length, phi, status):
+    """``(values, status)`` of the result record at an angle (see :class:`Equilibrium`)."""
+    contraction = (c.initial_length - length) / c.initial_length
+    if status == _OK and phi > 0.0:
+        s = state(c, pressure, length, phi)
+        if s.fibre_tension <= 0.0:
+            status = _SLACK
+        elif not (math.isfinite(s.force) and math.isfinite(s.curvature_radius)):
+            status = _NO_EQUILIBRIUM
+        else:
+            status = (_FIBRE_LIMIT if s.fibre_strain > c.max_fibre_strain
+                      else _NO_PULL if s.force <= 0.0
+                      else _STRAIN_LIMIT if s.max_strain > c.max_strain else _OK)
+            return (s.force, pressure, length, contraction, phi, s.curvature_radius,
+                    s.fibre_length, s.fibre_tension, s.max_radius, s.max_strain,
+                    s.fibre_strain, s.volume), status
+    elif status == _OK:
+        status = _SLACK                # phi = 0: the barrel has not opened
+    return (_NAN, pressure, length, contraction, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
+            _NAN, _NAN), status
+
+
+def _precheck(c, length):
+    """The status every solve at ``length`` gets before any search, or ``_OK``."""
+    if not 0.0 < length < math.inf:
+        return _INVALID_INPUT
+    if length > c.initial_length * (1.0 + c.max_fibre_strain):
+        return _FIBRE_LIMIT            # even straight, the fibres would stretch too far
+    return _OK
+
+
+def forward_kernel(c: ModelConstants, pressure: float, length: float):
+    """The record's fields at a gauge pressure [Pa] and length [m]."""
+    status = _precheck(c, length) if -math.inf < pressure < math.inf else _INVALID_INPUT
+    if status != _OK:
+        return _record(c, pressure, length, _NAN, status)
+    start = slack_angle(c, length)
+    point = curve_point(c, length, start, False)
+    if pressure <= max(point.pressure, c.inflation_pressure):
+        return _record(c, pressure, length, _NAN, _SLACK)
+    if start >= _HALF_PI:
+        return _record(c, pressure, length, _NAN, _NO_EQUILIBRIUM)
+    code, phi, _, _ = _first_root(c, length, False, pressure, start, point, _HALF_PI)
+    return _record(c, pressure, length, phi, (_OK, _NO_EQUILIBRIUM, _NOT_CONVERGED)[code])
+
+
+def inverse_kernel(c: ModelConstants, force: float, length: float, max_pressure: float):
+    """The record's fields at the least gauge pressure that pulls ``force`` [N].
+
+    At ``length`` [m], with pressures up to ``max_pressure`` [Pa].
+    """
+    valid = 0.0 <= force < math.inf and 0.0 < max_pressure < math.inf
+    status = _precheck(c, length) if valid else _INVALID_INPUT
+    if status != _OK:
+        return _record(c, _NAN, length, _NAN, status)
+    start = slack_angle(c, length)
+    point = curve_point(c, length, start, True)
+    # the physical branch starts above this pressure (as the forward solve's test)
+    slack_pressure = max(point.pressure, c.inflation_pressure)
+    if start >= _HALF_PI or max_pressure <= slack_pressure:
+        return _record(c, _NAN, length, _NAN, _UNREACHABLE)
+    code, phi, pressure, pressure_slope = _first_root(c, length, True, force, start, point,
+                                                      _HALF_PI)
+    if code == _FAILED:
+        return _record(c, _NAN, length, _NAN, _NOT_CONVERGED)
+    # the first crossing counts if it lies on the physical branch: where the curve's
+    # pressure still rises (before its peak), and within the bound; past either, every
+    # later crossing would be off the branch or above the bound too
+    if code == _NONE or not (pressure_slope > 0.0
+                             and slack_pressure < pressure <= max_pressure):
+        return _record(c, _NAN, length, _NAN, _UNREACHABLE)
+    return _record(c, pressure, length, phi, _OK)
+
+
+def sensitivity_kernel(c: ModelConstants, pressure: float, length: float, phi: float):
+    """``(dF/dl, dF/dp)`` at an equilibrium angle, NaN where there is none."""
+    if not 0.0 < phi <= _HALF_PI:
+        return _NAN, _NAN
+    return force_sensitivities(c, pressure, length, phi)
+
+
+def equilibrium_kernel(c: ModelConstants, length: float, phi: float):
+    """The record's fields at the wall angle ``phi`` [rad] of ``length`` [m].
+
+    At the pressure of the equilibrium curve there; INVALID_INPUT outside (0, pi / 2].
+    """
+    status = _precheck(c, length) if 0.0 < phi <= _HALF_PI else _INVALID_INPUT
+    pressure = curve_point(c, length, phi, False).pressure if status == _OK else _NAN
+    return _record(c, pressure, length, phi, status)
+
+
+# -- arrays: the same kernel over broadcast inputs, compiled where numba is at hand ----
+
+_points = range      # the loops' range: numba's prange where compiled (on all cores)
+
+
+def forward_loop(c, pressure, length, out, status):
+    """:func:`forward_kernel` over 1-d arrays, into ``out`` (12 arrays) and ``status``."""
+    for i in _points(pressure.size):
+        # floats, not numpy scalars: the same arithmetic as a scalar solve's
+        values, status[i] = forward_kernel(c, float(pressure[i]), float(length[i]))
+        for k in range(12):
+            out[k][i] = values[k]
+
+
+def inverse_loop(c, force, length, max_pressure, out, status):
+    """:func:`inverse_kernel` over 1-d arrays, like :func:`forward_loop`."""
+    for i in _points(force.size):
+        values, status[i] = inverse_kernel(c, float(force[i]), float(length[i]),
+                                           float(max_pressure[i]))
+        for k in range(12):
+            out[k][i] = values[k]
+
+
+def sensitivity_loop(c, pressure, length, phi, out):
+    """:func:`sensitivity_kernel` over 1-d arrays, into ``out`` (2 arrays)."""
+    for i in _points(pressure.size):
+        out[0][i], out[1][i] = sensitivity_kernel(c, float(pressure[i]), float(length[i]),
+                                                  float(phi[i]))
