@@ -65,7 +65,7 @@ class CurvePoint(NamedTuple):
     cos_phi: float
 
 
-def shape_functions(phi: float):
+def shape_functions(phi: float) -> tuple[float, float, float, float, float, float, float]:
     """The shape functions ``(a, d, b - 1, a', d', sin phi, cos phi)`` at 0 <= phi <= pi / 2.
 
     b - 1 = (phi - sin phi) / sin phi is returned rather than b because it is what the

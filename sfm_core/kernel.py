@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import sys
 
-from .equilibrium import curve_point, force_sensitivities, state
+from .equilibrium import CurvePoint, curve_point, force_sensitivities, state
 from .params import ModelConstants
 from .results import Status
 
@@ -47,18 +47,20 @@ _HALF_PI = 0.5 * math.pi
 _NAN = math.nan
 # the kernel compares plain ints (numba compiles it as it is)
 (_OK, _SLACK, _NO_PULL, _STRAIN_LIMIT, _NO_EQUILIBRIUM, _UNREACHABLE, _NOT_CONVERGED,
- _INVALID_INPUT, _FIBRE_LIMIT) = (int(s) for s in Status)
+ _INVALID_INPUT, _FIBRE_LIMIT) = [int(s) for s in Status]
+#: A result record's 12 values (:class:`Equilibrium`'s order) and its status code.
+Record = tuple[tuple[float, ...], int]
 # what _first_root finds: the angle (FOUND), none below the upper end (NONE), or gives up
 _FOUND, _NONE, _FAILED = 0, 1, 2
 
 
-def _halley(step, bend):
+def _halley(step: float, bend: float) -> float:
     """Newton's step corrected by G''/G' (``bend``, from the last two iterates), if by < 2x."""
     factor = 1.0 - 0.5 * step * bend
     return step / factor if 0.5 < factor < 2.0 else step
 
 
-def _converged(step, x, curvature):
+def _converged(step: float, x: float, curvature: float) -> bool:
     """True when a Newton step from ``x`` leaves an error below the tolerance.
 
     The error after it is about curvature / 2 * step^2, trusted for steps below 1e-6 x.
@@ -68,7 +70,8 @@ def _converged(step, x, curvature):
         size <= _LOCAL_STEP * x and curvature * size * size <= 2.0 * _TOLERANCE * x)
 
 
-def _model_step(x, g, slope, fibre, sin_x, cos_x):
+def _model_step(x: float, g: float, slope: float, fibre: float, sin_x: float,
+                cos_x: float) -> float:
     """The first step of a search by pressure: to the root of a model of G at x.
 
     The fibres' term of G (eq. 4 / l), (S Ef Af / l) (l phi / l0 - sin phi), is most of
@@ -100,7 +103,8 @@ def _model_step(x, g, slope, fibre, sin_x, cos_x):
     return x + d
 
 
-def _first_root(c, length, by_force, level, lo, point, hi):
+def _first_root(c: ModelConstants, length: float, by_force: bool, level: float, lo: float,
+                point: CurvePoint, hi: float) -> tuple[int, float, float, float]:
     """The first angle in [lo, hi] where the curve's pressure (or force) is ``level``.
 
     ``point`` is the curve at lo. Returns ``(code, phi, pressure, pressure slope)``: the
@@ -199,7 +203,7 @@ def _first_root(c, length, by_force, level, lo, point, hi):
     return _FAILED, x, _NAN, _NAN
 
 
-def slack_angle(c, length):
+def slack_angle(c: ModelConstants, length: float) -> float:
     """The wall angle [rad] where the searches start.
 
     That is the straight tube, or for l < l0 an angle at or below phi0, where the fibres
@@ -212,7 +216,8 @@ def slack_angle(c, length):
     return min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
 
 
-def _record(c, pressure, length, phi, status):
+def _record(c: ModelConstants, pressure: float, length: float, phi: float,
+            status: int) -> Record:
     """``(values, status)`` of the result record at an angle (see :class:`Equilibrium`)."""
     contraction = (c.initial_length - length) / c.initial_length
     if status == _OK and phi > 0.0:
@@ -234,7 +239,7 @@ def _record(c, pressure, length, phi, status):
             _NAN, _NAN), status
 
 
-def _precheck(c, length):
+def _precheck(c: ModelConstants, length: float) -> int:
     """The status every solve at ``length`` gets before any search, or ``_OK``."""
     if not 0.0 < length < math.inf:
         return _INVALID_INPUT
@@ -243,7 +248,7 @@ def _precheck(c, length):
     return _OK
 
 
-def forward_kernel(c: ModelConstants, pressure: float, length: float):
+def forward_kernel(c: ModelConstants, pressure: float, length: float) -> Record:
     """The record's fields at a gauge pressure [Pa] and length [m]."""
     status = _precheck(c, length) if -math.inf < pressure < math.inf else _INVALID_INPUT
     if status != _OK:
@@ -258,7 +263,8 @@ def forward_kernel(c: ModelConstants, pressure: float, length: float):
     return _record(c, pressure, length, phi, (_OK, _NO_EQUILIBRIUM, _NOT_CONVERGED)[code])
 
 
-def inverse_kernel(c: ModelConstants, force: float, length: float, max_pressure: float):
+def inverse_kernel(c: ModelConstants, force: float, length: float,
+                   max_pressure: float) -> Record:
     """The record's fields at the least gauge pressure that pulls ``force`` [N].
 
     At ``length`` [m], with pressures up to ``max_pressure`` [Pa].
@@ -286,14 +292,15 @@ def inverse_kernel(c: ModelConstants, force: float, length: float, max_pressure:
     return _record(c, pressure, length, phi, _OK)
 
 
-def sensitivity_kernel(c: ModelConstants, pressure: float, length: float, phi: float):
+def sensitivity_kernel(c: ModelConstants, pressure: float, length: float,
+                       phi: float) -> tuple[float, float]:
     """``(dF/dl, dF/dp)`` at an equilibrium angle, NaN where there is none."""
     if not 0.0 < phi <= _HALF_PI:
         return _NAN, _NAN
     return force_sensitivities(c, pressure, length, phi)
 
 
-def equilibrium_kernel(c: ModelConstants, length: float, phi: float):
+def equilibrium_kernel(c: ModelConstants, length: float, phi: float) -> Record:
     """The record's fields at the wall angle ``phi`` [rad] of ``length`` [m].
 
     At the pressure of the equilibrium curve there; INVALID_INPUT outside (0, pi / 2].

@@ -48,7 +48,7 @@ def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
     p, f = np.broadcast_arrays(np.asarray(pressure, dtype=float), np.asarray(force, float))
     records = [_length_scalar(params, a, b) for a, b in zip(p.flat, f.flat)]
     *values, status = (np.reshape(v, p.shape) for v in zip(*records))
-    return Equilibrium(*values, status.astype(np.int8))
+    return Equilibrium._make([*values, status.astype(np.int8)])
 
 
 def _no_length(params, pressure, length, status) -> Equilibrium:

@@ -135,8 +135,8 @@ class Equilibrium(NamedTuple):
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict of a scalar record (status as its label)."""
-        values = {name: float(value) for name, value in self._asdict().items()
-                  if name != 'status'}
+        values: dict[str, Any] = {name: float(value) for name, value in self._asdict().items()
+                                  if name != 'status'}
         values['status'] = Status(int(self.status)).label
         return values
 
