@@ -5,10 +5,11 @@
 Prints the median time of one scalar forward solve and one scalar inverse solve, and
 the same scalar forward solve by scipy.optimize.fsolve over the five equations written
 straight from the paper, timed in turns with the others so that their ratio is taken
-under the same load; the per-point time of a forward solve over 10^6 points against a
-plain numpy bisection of the reduced equation (60 halvings) over the same points; and
-the time of the first array solve in a fresh process, with an empty numba cache
-(compilation) and again with the cache it left.
+under the same load, and the forward kernel alone as imported (mypyc's build, where
+set-up made one) and as plain Python; the per-point time of a forward solve over 10^6
+points against a plain numpy bisection of the reduced equation (60 halvings) over the
+same points; and the time of the first array solve in a fresh process, with an empty
+numba cache (compilation) and again with the cache it left.
 """
 
 import math
@@ -22,7 +23,7 @@ import time
 import numpy as np
 from scipy.optimize import fsolve
 
-from sfm_core import load_parameters, solve_force, solve_pressure
+from sfm_core import compiled, kernel, load_parameters, solve_force, solve_pressure
 from sfm_core.equilibrium import paper_terms
 
 
@@ -115,10 +116,14 @@ def main():
     p, length = 3e5, 0.095
     target = solve_force(params, p, length).force
     check = naive_fsolve(params, p, length)[0]
+    plain = compiled.plain_copies('_plain')[kernel]
     samples = interleaved({
         'forward': (lambda: solve_force(params, p, length), 2000),
         'inverse': (lambda: solve_pressure(params, target, length), 1000),
         'baseline': (lambda: naive_fsolve(params, p, length), 100),
+        # the kernel alone, as imported and as plain Python (where mypyc did not build it)
+        'kernel': (lambda: kernel.forward_kernel(params.constants, p, length), 2000),
+        'plain': (lambda: plain.forward_kernel(params.constants, p, length), 1000),
     })
     forward, inverse, baseline = (samples[k] for k in ('forward', 'inverse', 'baseline'))
     ratios = [b / f for b, f in zip(baseline, forward)]
@@ -140,7 +145,9 @@ def main():
     def us(values):
         return f'{statistics.median(values) * 1e6:8.2f} ({min(values) * 1e6:.2f}) us'
 
-    print(f'median (best) of {len(forward)} interleaved rounds, (p, l) = ({p:g} Pa, {length} m)')
+    kind = 'plain Python' if kernel.__file__.endswith('.py') else "mypyc's build"
+    print(f'median (best) of {len(forward)} interleaved rounds, (p, l) = ({p:g} Pa, {length} m)'
+          f'; the kernel: {kind} ({kernel.__file__})')
     inverse_ratio = statistics.median(i / f for i, f in zip(inverse, forward))
     print(f'scalar forward solve        {us(forward)}')
     print(f'scalar inverse solve        {us(inverse)}   inverse / forward, same round: '
@@ -149,6 +156,9 @@ def main():
     print(f'fsolve / forward, same round: median {statistics.median(ratios):.1f}x, '
           f'worst round {min(ratios):.1f}x (target >= 15x)')
     print(f'agreement with the baseline: |dF| = {abs(check - target):.3e} N')
+    plain_ratio = statistics.median(a / b for a, b in zip(samples['plain'], samples['kernel']))
+    print(f'forward kernel alone        {us(samples["kernel"])}; as plain Python '
+          f'{us(samples["plain"])}: {plain_ratio:.2f}x')
     print(f'batch forward, 10^6 points  {batch_time * 1e6:8.3f} us/point'
           f'   statuses {np.bincount(batch.status).tolist()}')
     print(f'baseline: numpy bisection   {bisection_time * 1e6:8.3f} us/point, '

@@ -13,8 +13,10 @@ inlined into its callers. Divisions follow IEEE rules (``error_model='numpy'``) 
 than raising: the plain kernel, held by the fuzz test never to divide by zero, needs no
 check there, and the checks cost 5 % of a solve.
 
-Where numba cannot be imported, :func:`loop` returns the plain Python loops after one
-warning: the same answers, far slower.
+Where numba cannot be imported, :func:`loop` returns the kernel's own loops (mypyc's
+build of them, or plain Python) after one warning: the same answers, far slower.
+:func:`plain_copies` serves the tests too: the kernel as plain Python, whatever Python
+imported.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import importlib.util
 import inspect
 import logging
 import sys
+from pathlib import Path
 
 from . import equilibrium, kernel
 
@@ -33,6 +36,32 @@ _INLINED = {'_named', '_halley', '_converged', 'fibre_strain', 'shape_functions'
             'curve_point', '_model_step', 'state', '_record', '_precheck', 'slack_angle'}
 
 
+def plain_copies(prefix: str) -> dict:
+    """The kernel modules loaded again from their source, as plain Python.
+
+    Under the names ``sfm_core.{prefix}_equilibrium`` and ``sfm_core.{prefix}_kernel``
+    (registered: numba's cache finds a function's globals again by module name), the
+    kernel's copy calling the equilibrium's copy. Returns {module: its copy}.
+    """
+    copies = {}
+    for source in (equilibrium, kernel):
+        short = source.__name__.rsplit('.', 1)[-1]
+        name = f'{__package__}.{prefix}_{short}'
+        # the source itself: the module Python imported may be mypyc's build of it
+        spec = importlib.util.spec_from_file_location(
+            name, Path(source.__file__).with_name(f'{short}.py'))
+        module = importlib.util.module_from_spec(spec)
+        module.__package__ = __package__
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        copies[source] = module
+    plain_kernel, plain_equilibrium = copies[kernel], copies[equilibrium]
+    for name, value in list(vars(plain_kernel).items()):
+        if value is getattr(equilibrium, name, None):      # imported from equilibrium
+            setattr(plain_kernel, name, getattr(plain_equilibrium, name))
+    return copies
+
+
 @functools.lru_cache(maxsize=None)
 def _compiled_kernel():
     """The :mod:`kernel` module loaded again with every function compiled, or None."""
@@ -40,22 +69,13 @@ def _compiled_kernel():
         import numba
     except ImportError as error:
         logger.warning('numba is not available (%s): array solves run the kernel '
-                       'interpreted, about a hundred times slower', error)
+                       'point by point, far slower', error)
         return None
-    modules = {}
-    for source in (equilibrium, kernel):
-        name = f'{__package__}._jit_{source.__name__.rsplit(".", 1)[-1]}'
-        spec = importlib.util.spec_from_file_location(name, source.__file__)
-        module = importlib.util.module_from_spec(spec)
-        module.__package__ = __package__
-        # registered: numba's cache finds a function's globals again by module name
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-        modules[source] = module
-    jit_kernel = modules[kernel]
+    copies = plain_copies('_jit')
+    jit_kernel, jit_equilibrium = copies[kernel], copies[equilibrium]
     jit_kernel._points = numba.prange
     compiled = {}
-    for source, module in modules.items():
+    for module in (jit_equilibrium, jit_kernel):
         for name, value in list(vars(module).items()):
             if inspect.isfunction(value) and value.__module__ == module.__name__:
                 compiled[name] = numba.njit(
@@ -63,10 +83,10 @@ def _compiled_kernel():
                     inline='always' if name in _INLINED else 'never')(value)
                 setattr(module, name, compiled[name])
     # named records by a class call (equilibrium._named), the form numba compiles
-    modules[equilibrium]._new_named = compiled['_named']
-    # the kernel's own references to what it imported from equilibrium
+    jit_equilibrium._new_named = compiled['_named']
+    # the kernel's own references to the equilibrium's functions
     for name, value in list(vars(jit_kernel).items()):
-        if inspect.isfunction(value) and value.__module__ == equilibrium.__name__:
+        if inspect.isfunction(value) and value.__module__ == jit_equilibrium.__name__:
             setattr(jit_kernel, name, compiled[name])
     return jit_kernel
 

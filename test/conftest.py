@@ -1,10 +1,26 @@
 """Shared fixtures: the prototype, and an independent high-precision reference solver."""
 
+from pathlib import Path
+
 import mpmath
 import pytest
 
-from sfm_core import MuscleParameters, load_parameters
+from sfm_core import MuscleParameters, equilibrium, kernel, load_parameters
 from sfm_core.equilibrium import paper_terms
+
+
+def pytest_sessionstart(session):
+    """Refuse to test mypyc's build of the kernel where it is older than its source.
+
+    Python imports a compiled module before the source beside it, so an edit of the
+    kernel would go untested until scripts/setup compiles it again.
+    """
+    for module in (equilibrium, kernel):
+        built = Path(module.__file__)
+        source = built.with_name(module.__name__.rsplit('.', 1)[-1] + '.py')
+        if built != source and built.stat().st_mtime < source.stat().st_mtime:
+            pytest.exit(f'{built.name} is older than {source.name}: run scripts/setup to '
+                        'compile the kernel again', returncode=1)
 
 
 @pytest.fixture(scope='session')

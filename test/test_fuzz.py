@@ -3,8 +3,9 @@
 Muscles are drawn log-uniformly across each parameter's declared range, its ends
 included; inputs mix ordinary values with NaN, +-inf, 0, subnormals, 1e30, 1e300 and
 huge integers. Nothing may raise but a TypeError/ValueError for a wrong type, nothing
-may end NOT_CONVERGED, no pulling status may carry a non-finite force, and the
-interpreted and the compiled kernel must give the same answers.
+may end NOT_CONVERGED, no pulling status may carry a non-finite force, and the kernel
+as plain Python, as mypyc's build (where set-up compiled it) and as numba's must give
+the same answers.
 """
 
 import math
@@ -17,6 +18,8 @@ from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, solve_force, so
 from sfm_core import compiled, kernel
 from sfm_core.joint import JointParameters, joint_forward, joint_inverse, least_co_contraction
 
+#: The kernel as plain Python, whether Python imported it so or as mypyc's build.
+PLAIN_KERNEL = compiled.plain_copies('_plain')[kernel]
 HOSTILE = [math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, 2.2e-308, 1e-300, 1e30, 1e300,
            -1e30, 10 ** 400, -10 ** 400, 10 ** 30]
 
@@ -93,7 +96,7 @@ def test_a_wrong_type_is_a_type_or_value_error(prototype):
             solve_pressure(prototype, bad, 0.095)
 
 
-def test_the_compiled_and_the_interpreted_kernel_agree():
+def test_the_plain_the_mypyc_and_the_numba_kernel_agree():
     rng = np.random.default_rng(5)
     pressures, lengths, forces, bounds, muscles = [], [], [], [], []
     for _ in range(60):
@@ -114,16 +117,18 @@ def test_the_compiled_and_the_interpreted_kernel_agree():
         for name, inputs in (('forward_loop', (p, length)),
                              ('inverse_loop', (force, length, bound))):
             outputs = []
-            for loop in (getattr(kernel, name), compiled.loop(name)):
+            for loop in (getattr(PLAIN_KERNEL, name), getattr(kernel, name),
+                         compiled.loop(name)):
                 out, status = np.empty((12, p.size)), np.empty(p.size, dtype=np.int8)
                 loop(muscle.constants, *inputs, out, status)
                 outputs.append((out, status))
-            (plain, plain_status), (jit, jit_status) = outputs
-            np.testing.assert_array_equal(plain_status, jit_status)
+            (plain, plain_status), *others = outputs
             assert not np.any(plain_status == Status.NOT_CONVERGED)
-            np.testing.assert_allclose(jit[4], plain[4], rtol=1e-13, atol=0)   # phi
-            np.testing.assert_allclose(jit[0], plain[0], rtol=1e-9, atol=1e-9 * np.nanmax(
-                np.abs(plain[7]), initial=1.0) * muscle.fibre_count)           # force
+            for other, other_status in others:
+                np.testing.assert_array_equal(plain_status, other_status)
+                np.testing.assert_allclose(other[4], plain[4], rtol=1e-13, atol=0)   # phi
+                np.testing.assert_allclose(other[0], plain[0], rtol=1e-9, atol=1e-9 * np.nanmax(
+                    np.abs(plain[7]), initial=1.0) * muscle.fibre_count)             # force
 
 
 def test_angles_below_the_smallest_normal_float_end_the_search():
