@@ -22,7 +22,9 @@ def _run(loop_name, params, *inputs, rows=12, with_status=True):
     from . import compiled                         # numba: loaded only by array solves
     arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in inputs))
     shape = arrays[0].shape
-    flat = [np.ascontiguousarray(a).ravel() for a in arrays]
+    # copies: numba reads whether an input is writeable, which numpy answers for a
+    # broadcast view with a FutureWarning
+    flat = [np.array(a, order='C').ravel() for a in arrays]
     # one array per field, not one block: freed arrays of up to 32 MB are reused by the
     # allocator, where a larger block is mapped afresh, and its pages faulted in, each call
     out = tuple(np.empty(flat[0].size) for _ in range(rows))
@@ -98,11 +100,15 @@ def solve_pressure(params: MuscleParameters, force, length,
 
 
 def equilibrium_at(params: MuscleParameters, length: float, phi: float) -> Equilibrium:
-    """The equilibrium of ``length`` [m] (a float) whose wall's half-angle is ``phi`` [rad].
+    """The equilibrium of ``length`` [m] whose wall's half-angle is ``phi`` [rad].
 
     At the pressure of the equilibrium curve there; INVALID_INPUT outside (0, pi / 2].
+    TypeError for arrays or inputs that are not numbers.
     """
-    return _scalar_record(equilibrium_kernel(params.constants, length, phi))
+    scalars = scalar_floats(length, phi)
+    if scalars is None:
+        raise TypeError(f'expected two numbers, got {length!r} and {phi!r}')
+    return _scalar_record(equilibrium_kernel(params.constants, *scalars))
 
 
 def threshold_pressure(params: MuscleParameters, length, max_pressure=DEFAULT_MAX_PRESSURE):

@@ -16,6 +16,7 @@ import pytest
 from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, solve_force, solve_length,
                       solve_pressure, stiffness, threshold_pressure)
 from sfm_core import compiled, kernel
+from sfm_core.solve import equilibrium_at
 from sfm_core.joint import JointParameters, joint_forward, joint_inverse, least_co_contraction
 
 #: The kernel as plain Python, whether Python imported it so or as mypyc's build.
@@ -74,6 +75,7 @@ def test_scalar_solves_never_raise_nor_stall(seed):
             check(solve_pressure(muscle, force, length_))
             check(solve_pressure(muscle, force, length_, rng.choice(HOSTILE)))
             stiffness(muscle, forward)
+            check(equilibrium_at(muscle, length_, rng.choice(HOSTILE + [0.3, 1.5])))
         threshold_pressure(muscle, length)
 
 
@@ -94,6 +96,10 @@ def test_a_wrong_type_is_a_type_or_value_error(prototype):
             solve_force(prototype, bad, 0.095)
         with pytest.raises((TypeError, ValueError)):
             solve_pressure(prototype, bad, 0.095)
+        with pytest.raises(TypeError):
+            equilibrium_at(prototype, 0.095, bad)
+    with pytest.raises(TypeError):
+        equilibrium_at(prototype, 0.095, np.array([0.5]))   # floats only
 
 
 def test_the_plain_the_mypyc_and_the_numba_kernel_agree():

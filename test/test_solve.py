@@ -2,6 +2,8 @@
 
 import math
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -281,6 +283,16 @@ def test_arrays_broadcast(prototype):
     assert record.force.shape == (3, 2) and record.status.shape == (3, 2)
     assert record.force[1, 1] == pytest.approx(solve_force(prototype, 2 * BAR, 0.095).force,
                                                rel=1e-13)
+
+
+def test_a_first_array_solve_of_a_float_and_one_point_warns_of_nothing():
+    # numpy warned of the broadcast view numba was handed, as numba typed the arguments
+    # of a process's first call
+    code = ('import numpy as np; from sfm_core import load_parameters, solve_force; '
+            'print(solve_force(load_parameters(), 2e5, np.array([0.095])).force[0])')
+    result = subprocess.run([sys.executable, '-W', 'error', '-c', code], capture_output=True,
+                            text=True, check=True)
+    assert float(result.stdout) > 0 and result.stderr == ''
 
 
 # -- the physical branch over a wide box of muscles -----------------------------------
