@@ -105,7 +105,7 @@ def test_a_wrong_type_is_a_type_or_value_error(prototype):
 def test_the_plain_the_mypyc_and_the_numba_kernel_agree():
     rng = np.random.default_rng(5)
     pressures, lengths, forces, bounds, muscles = [], [], [], [], []
-    for _ in range(60):
+    for _ in range(300):
         muscle = draw_muscle(rng)
         for _ in range(20):
             pressure, length = ordinary(rng, muscle)
