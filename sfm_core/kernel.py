@@ -1,7 +1,7 @@
 """The solver kernel: one search along the equilibrium curve, written once on floats.
 
-Plain Python over :mod:`math`, run as it is for floats (:mod:`sfm_core.solve`) and
-compiled by numba for arrays (:mod:`sfm_core.compiled`, the ``*_loop`` functions). Both
+Typed Python over :mod:`math`: floats run it as mypyc built it (setup.py) or as it is,
+arrays as numba compiles it (:mod:`sfm_core.compiled`, the ``*_loop`` functions). Both
 solves are root finds along the equilibrium curve of one length
 (:func:`sfm_core.equilibrium.curve_point`): forward where its pressure is p, inverse
 where its force is F. The physical equilibrium is the one reached continuously from the

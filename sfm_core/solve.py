@@ -20,11 +20,12 @@ DEFAULT_MAX_PRESSURE = 1.0e6
 def _run(loop_name, params, *inputs, rows=12, with_status=True):
     """Run a loop of the (compiled, where possible) kernel over broadcast inputs."""
     from . import compiled                         # numba: loaded only by array solves
-    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in inputs))
-    shape = arrays[0].shape
-    # copies: numba reads whether an input is writeable, which numpy answers for a
-    # broadcast view with a FutureWarning
-    flat = [np.array(a, order='C').ravel() for a in arrays]
+    arrays = [np.asarray(v, dtype=float) for v in inputs]
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    # an input of another shape is broadcast into a copy: numba would ask a broadcast
+    # view whether it is writeable, which numpy answers with a FutureWarning
+    flat = [np.ascontiguousarray(a).ravel() if a.shape == shape
+            else np.array(np.broadcast_to(a, shape)).ravel() for a in arrays]
     # one array per field, not one block: freed arrays of up to 32 MB are reused by the
     # allocator, where a larger block is mapped afresh, and its pages faulted in, each call
     out = tuple(np.empty(flat[0].size) for _ in range(rows))
