@@ -8,8 +8,9 @@ straight from the paper, timed in turns with the others so that their ratio is t
 under the same load, and the forward kernel alone as imported (mypyc's build, where
 set-up made one) and as plain Python; the per-point time of a forward solve over 10^6
 points against a plain numpy bisection of the reduced equation (60 halvings) over the
-same points; and the time of the first array solve in a fresh process, with an empty
-numba cache (compilation) and again with the cache it left.
+same points, back to back and in turns; and the time of the first array solve in a
+fresh process, with an empty numba cache (compilation) and again with the cache it
+left.
 """
 
 import math
@@ -85,16 +86,6 @@ def numpy_bisection(params, pressure, length, halvings=60):
     return 0.5 * (lo + hi)
 
 
-def per_point(call, points, runs=3):
-    """The median time per point of ``runs`` calls over ``points`` points [s], and a result."""
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        result = call()
-        times.append((time.perf_counter() - start) / points)
-    return statistics.median(times), result
-
-
 FIRST_ARRAY_SOLVE = (
     'import time; start = time.perf_counter(); import numpy as np; '
     'from sfm_core import load_parameters, solve_force; '
@@ -134,16 +125,21 @@ def main():
     lengths = params.initial_length * (1 - rng.uniform(0.0, 0.1, n))
     # warm-up at full size: the first call also starts numba's threads and faults in
     # the results' fresh memory, once per process
-    solve_force(params, pressures, lengths)
-    batch_time, batch = per_point(lambda: solve_force(params, pressures, lengths), n, runs=5)
-    numpy_bisection(params, pressures, lengths)                 # the same warm-up
-    bisection_time, bisected = per_point(lambda: numpy_bisection(params, pressures, lengths),
-                                         n, runs=5)
+    batch = solve_force(params, pressures, lengths)
+    bisected = numpy_bisection(params, pressures, lengths)      # the same warm-up
+    solves = {'batch': (lambda: solve_force(params, pressures, lengths), 1),
+              'bisection': (lambda: numpy_bisection(params, pressures, lengths), 1)}
+    # back to back, each 5 times after one more, the allocator handing each call the
+    # memory of the last; then in turns, which puts the 97 MB of the batch's results in
+    # fresh memory, whose first touch costs this virtual machine ~70 ms
+    warm = {name: [t / n for t in interleaved({name: call}, rounds=6)[name][1:]]
+            for name, call in solves.items()}
+    turns = {name: [t / n for t in times] for name, times in interleaved(solves, 5).items()}
     with tempfile.TemporaryDirectory() as cache:
         compile_time, cached_time = first_array_solve(cache), first_array_solve(cache)
 
     def us(values):
-        return f'{statistics.median(values) * 1e6:8.2f} ({min(values) * 1e6:.2f}) us'
+        return f'{statistics.median(values) * 1e6:8.3f} ({min(values) * 1e6:.3f}) us'
 
     kind = 'plain Python' if kernel.__file__.endswith('.py') else "mypyc's build"
     print(f'median (best) of {len(forward)} interleaved rounds, (p, l) = ({p:g} Pa, {length} m)'
@@ -159,11 +155,12 @@ def main():
     plain_ratio = statistics.median(a / b for a, b in zip(samples['plain'], samples['kernel']))
     print(f'forward kernel alone        {us(samples["kernel"])}; as plain Python '
           f'{us(samples["plain"])}: {plain_ratio:.2f}x')
-    print(f'batch forward, 10^6 points  {batch_time * 1e6:8.3f} us/point'
-          f'   statuses {np.bincount(batch.status).tolist()}')
-    print(f'baseline: numpy bisection   {bisection_time * 1e6:8.3f} us/point, '
-          f'bisection / batch {bisection_time / batch_time:.1f}x (target >= 25x), '
-          f'max |dphi| {np.nanmax(np.abs(bisected - batch.phi)):.1e} rad')
+    print(f'batch forward, 10^6 points, statuses {np.bincount(batch.status).tolist()}, '
+          f'max |dphi| from the bisection {np.nanmax(np.abs(bisected - batch.phi)):.1e} rad')
+    for title, times in (('back to back', warm), ('in turns    ', turns)):
+        ratio = statistics.median(times['bisection']) / statistics.median(times['batch'])
+        print(f'  {title}  batch {us(times["batch"])}/point, numpy bisection '
+              f'{us(times["bisection"])}/point: {ratio:.1f}x (target >= 25x)')
     print(f'first array solve of a process: {compile_time:.2f} s compiling, '
           f'{cached_time:.2f} s from the cache (target < 10 s)')
 

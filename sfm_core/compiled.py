@@ -5,8 +5,9 @@ globals, so the kernel modules (:mod:`sfm_core.equilibrium`, :mod:`sfm_core.kern
 loaded a second time under private names and every function of theirs is replaced
 there by its compiled version: the same source, compiled as it is, while the modules
 that Python imports, which the scalar solves run, stay as they are (mypyc's build of
-them, or plain Python). Compiled code is cached beside the sources (``njit(cache=True)``), so only the
-first array solve after an install pays for compilation. The array loops run their
+them, or plain Python). Compiled code is cached beside the sources
+(``njit(cache=True)``), so only the first array solve after an install pays for
+compilation. The array loops run their
 points on all cores (``parallel=True``, numba's ``prange`` for the plain ``range``; the
 kernel has no state to share), and every function but the search and the kernels is
 inlined into its callers. Divisions follow IEEE rules (``error_model='numpy'``) rather

@@ -98,7 +98,7 @@ def _model_step(x: float, g: float, slope: float, fibre: float, sin_x: float,
             return _NAN
         step = (g + d * (slope + d * (c2 + d * c3))) / cubic_slope
         d -= step
-        if abs(step) <= 1e-6 * d:      # far below the model's own error
+        if abs(step) <= 1e-3 * d:      # what it leaves, ~1e-6 d, is far below the model error
             break
     return x + d
 
