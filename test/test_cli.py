@@ -347,3 +347,21 @@ def test_joint_inverse_without_stiffness_is_the_least_co_contraction(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out['status'] == out['flexor_status'] == 'unreachable'
     assert out['flexor_force'] is None and out['reachable_torque'] < 200
+
+
+# what a scalar process must not load: numba costs ~64 MiB and 0.13 s, scipy 0.3 s
+HEAVY = ('numba', 'scipy', 'matplotlib')
+LOADED = ('import sys; {setup}; '
+          'print([m for m in sys.modules if m.split(".")[0] in {heavy!r}])')
+
+
+@pytest.mark.parametrize('setup', [
+    'from sfm_core.cli import main; main(["force", "--pressure", "3e5", "--length", "0.095"])',
+    'from sfm_core.cli import main; main(["pressure", "--force", "150", "--length", "0.095"])',
+    'from sfm_core.cli import main; main(["joint", "inverse", "--angle", "0.1", "--torque", "2"])',
+    'import sfm_ros.muscle_node, sfm_ros.joint_node',
+])
+def test_scalar_commands_and_the_nodes_load_neither_numba_nor_scipy(setup):
+    result = subprocess.run([sys.executable, '-c', LOADED.format(setup=setup, heavy=HEAVY)],
+                            capture_output=True, text=True, check=True)
+    assert result.stdout.splitlines()[-1] == '[]'
