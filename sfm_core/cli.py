@@ -472,10 +472,9 @@ def _joint(args):
         state = joint.joint_forward(pair, args.angle, args.flexor_pressure,
                                     args.extensor_pressure)
     else:
-        for option, value, unit in (('--torque', args.torque, 'N m'),
-                                    ('--stiffness', args.stiffness, 'N m/rad')):
-            if value is not None and not math.isfinite(value):
-                raise UsageError(f'{option} = {value!r} {unit}: must be finite')
+        _check_inputs(torque=args.torque)
+        if args.stiffness is not None:
+            _check_inputs(stiffness=args.stiffness)
         state = (joint.least_co_contraction(pair, args.angle, args.torque)
                  if args.stiffness is None
                  else joint.joint_inverse(pair, args.angle, args.torque, args.stiffness))

@@ -164,6 +164,9 @@ _INPUT_RULES = {
               lambda v: math.isfinite(v) and v >= 0.0),
     'max_pressure': ('Pa', 'must be finite and > 0 Pa',
                      lambda v: math.isfinite(v) and v > 0.0),
+    # the joint's inverse (sfm_core.joint)
+    'torque': ('N m', 'must be finite', math.isfinite),
+    'stiffness': ('N m/rad', 'must be finite', math.isfinite),
 }
 
 
@@ -177,7 +180,8 @@ def input_error(name: str, value: float) -> str | None:
     Raises
     ------
     KeyError
-        For a name that is not one of pressure, length, force, max_pressure.
+        For a name that is not one of pressure, length, force, max_pressure, torque,
+        stiffness.
     """
     unit, rule, valid = _INPUT_RULES[name]
     return None if valid(as_float(value)) else f'{name} = {value!r} {unit}: {rule}'
