@@ -33,17 +33,13 @@ from sfm_muscle.srv import InversePressure, PredictForce
 
 from . import conversions, startup
 from .conversions import Reading
-from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, Setting, run, spec_descriptor
+from .node_support import (INPUT_SETTINGS, OUTPUT_QOS, SENSOR_QOS, ModelNode, Setting, run,
+                           spec_descriptor)
 
 NODE_NAME = 'muscle_node'
 
 NODE_SETTINGS = (
-    Setting('pressure_reference', 'absolute',
-            "how 'pressure' readings are meant: 'absolute' (FluidPressure's definition; "
-            "gauge = reading - ambient_pressure) or 'gauge'"),
-    Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
-    Setting('input_timeout', 1.0,
-            'age [s] after which an input counts as stale in the diagnostics', 1e-3, 3600.0),
+    *INPUT_SETTINGS,
     Setting('max_pressure', DEFAULT_MAX_PRESSURE,
             'highest gauge pressure [Pa] the inverse solves may ask for', 1.0, 1e8),
 )

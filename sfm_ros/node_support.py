@@ -53,6 +53,17 @@ class Setting(NamedTuple):
     maximum: float | None = None
 
 
+#: The settings every node reads its pressures and judges its inputs by (ModelNode).
+INPUT_SETTINGS = (
+    Setting('pressure_reference', 'absolute',
+            "how pressure readings and commands are meant: 'absolute' (FluidPressure's "
+            "definition; gauge = reading - ambient_pressure) or 'gauge'"),
+    Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
+    Setting('input_timeout', 1.0,
+            'age [s] after which an input counts as stale in the diagnostics', 1e-3, 3600.0),
+)
+
+
 def descriptor(description: str, minimum=None, maximum=None,
                integer=False) -> ParameterDescriptor:
     """A descriptor with the range rclpy enforces itself."""
