@@ -8,13 +8,15 @@ straight from the paper, timed in turns with the others so that their ratio is t
 under the same load, and the forward kernel alone as imported (mypyc's build, where
 set-up made one) and as plain Python; the per-point time of a forward solve over 10^6
 points against a plain numpy bisection of the reduced equation (60 halvings) over the
-same points, back to back and in turns; and the time of the first array solve in a
-fresh process, with an empty numba cache (compilation) and again with the cache it
-left.
+same points, back to back and in turns (with the page faults a batch call takes each
+way: its results' first touch of fresh memory), and each alone in fresh processes taking
+turns; and the time of the first array solve in a fresh process, with an empty numba
+cache (compilation) and again with the cache it left.
 """
 
 import math
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -48,6 +50,13 @@ def interleaved(calls, rounds=15):
         for name, (call, repeat) in calls.items():
             samples[name].append(mean_time(call, repeat))
     return samples
+
+
+def page_faults(call):
+    """The page faults (first touches of fresh memory) one ``call`` takes."""
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    call()
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
 
 
 def naive_fsolve(params, pressure, length):
@@ -101,6 +110,46 @@ def first_array_solve(cache):
     return float(result.stdout.split()[-1])
 
 
+def batch_inputs(params, n=10**6):
+    """The batch's points: pressures [Pa] over 1-4 bar, lengths over 0-10 % contraction."""
+    rng = np.random.default_rng(0)
+    pressures = rng.uniform(1e5, 4e5, n)
+    return pressures, params.initial_length * (1 - rng.uniform(0.0, 0.1, n))
+
+
+def alone(name, runs=4):
+    """Print the per-point times [s] of ``runs`` calls of ``name`` ('batch', 'bisection').
+
+    Timed in this process, after one warm-up call, with nothing else held in memory;
+    then, on a line of its own, the page faults of one more call.
+    """
+    params = load_parameters()
+    pressures, lengths = batch_inputs(params)
+    solve = solve_force if name == 'batch' else numpy_bisection
+    solve(params, pressures, lengths)
+    print(*(mean_time(lambda: solve(params, pressures, lengths), 1) / pressures.size
+            for _ in range(runs)))
+    print(page_faults(lambda: solve(params, pressures, lengths)))
+
+
+def isolated(rounds=2):
+    """Each side alone in fresh processes, in turns (:func:`alone`).
+
+    Returns ({'batch': per-point times [s], 'bisection': ...}, the most page faults a
+    batch call took).
+    """
+    times, faults = {'batch': [], 'bisection': []}, 0
+    for _ in range(rounds):
+        for name in times:
+            result = subprocess.run([sys.executable, __file__, '--alone', name],
+                                    capture_output=True, text=True, check=True)
+            timed, faulted = result.stdout.splitlines()[-2:]
+            times[name] += [float(t) for t in timed.split()]
+            if name == 'batch':
+                faults = max(faults, int(faulted))
+    return times, faults
+
+
 def main():
     """Run the benchmark and print its figures."""
     params = load_parameters()
@@ -119,10 +168,8 @@ def main():
     forward, inverse, baseline = (samples[k] for k in ('forward', 'inverse', 'baseline'))
     ratios = [b / f for b, f in zip(baseline, forward)]
 
-    rng = np.random.default_rng(0)
-    n = 10**6
-    pressures = rng.uniform(1e5, 4e5, n)
-    lengths = params.initial_length * (1 - rng.uniform(0.0, 0.1, n))
+    pressures, lengths = batch_inputs(params)
+    n = pressures.size
     # warm-up at full size: the first call also starts numba's threads and faults in
     # the results' fresh memory, once per process
     batch = solve_force(params, pressures, lengths)
@@ -135,6 +182,12 @@ def main():
     warm = {name: [t / n for t in interleaved({name: call}, rounds=6)[name][1:]]
             for name, call in solves.items()}
     turns = {name: [t / n for t in times] for name, times in interleaved(solves, 5).items()}
+    # what the memory costs a batch: its faults after another batch, and after a bisection
+    solves['batch'][0]()
+    batch_faults = {'back to back': page_faults(solves['batch'][0])}
+    solves['bisection'][0]()
+    batch_faults['in turns'] = page_faults(solves['batch'][0])
+    apart, apart_faults = isolated()
     with tempfile.TemporaryDirectory() as cache:
         compile_time, cached_time = first_array_solve(cache), first_array_solve(cache)
 
@@ -160,10 +213,18 @@ def main():
     for title, times in (('back to back', warm), ('in turns    ', turns)):
         ratio = statistics.median(times['bisection']) / statistics.median(times['batch'])
         print(f'  {title}  batch {us(times["batch"])}/point, numpy bisection '
-              f'{us(times["bisection"])}/point: {ratio:.1f}x (target >= 25x)')
+              f'{us(times["bisection"])}/point: {ratio:.1f}x (target >= 25x); '
+              f'{batch_faults[title.strip()]} page faults a batch')
+    ratio = statistics.median(apart['bisection']) / statistics.median(apart['batch'])
+    print(f'  each alone, in fresh processes in turns  batch {us(apart["batch"])}/point, '
+          f'numpy bisection {us(apart["bisection"])}/point: {ratio:.1f}x (target >= 25x); '
+          f'{apart_faults} page faults a batch')
     print(f'first array solve of a process: {compile_time:.2f} s compiling, '
           f'{cached_time:.2f} s from the cache (target < 10 s)')
 
 
 if __name__ == '__main__':
-    main()
+    if sys.argv[1:2] == ['--alone']:
+        alone(sys.argv[2])
+    else:
+        main()
