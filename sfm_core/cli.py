@@ -12,7 +12,8 @@
 
 Each takes ``--params FILE`` (default: the prototype), ``--set name=value`` overrides
 and ``--json``; the tables also ``--csv`` and ``--plot FILE.png``. SI units in and out.
-Bad input: exit code 2 and a one-line message.
+Bad input: exit code 2 and a one-line message. No answer (a record that does not say
+what the muscle pulls, a state of the joint without values, an infeasible design): 3.
 """
 
 from __future__ import annotations
@@ -483,9 +484,7 @@ def _joint(args):
         'reachable_torque', 'reachable_stiffness')}
     for name in ('flexor', 'extensor'):
         record = getattr(state, name)
-        # a slack muscle, or one that cannot pull, pulls 0 N on the pulley
-        idle = record.status in (Status.SLACK, Status.NO_PULL)
-        values[f'{name}_force'] = 0.0 if idle else record.force
+        values[f'{name}_force'] = record.pull()     # 0 N for a slack muscle
         values[f'{name}_status'] = record.status.label
     values['status'] = state.status.label
     return values
@@ -616,7 +615,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     _print_record(record, args.json)
-    return 0
+    # as the node publishes no force there, a record that does not say the pull is no answer
+    return 0 if Status(int(record.status)).pull_known else 3
 
 
 if __name__ == '__main__':

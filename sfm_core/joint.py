@@ -265,7 +265,7 @@ def _state(joint, angle, p1, p2, m1, m2, target=None) -> JointState:
     status = Status.OK
     for muscle in (m1, m2):
         code = muscle.record.status
-        if not (code.pulls or code in (Status.SLACK, Status.NO_PULL)):
+        if not code.pull_known:
             status = code
             break
         if code is Status.STRAIN_LIMIT:

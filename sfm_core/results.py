@@ -62,6 +62,15 @@ class Status(enum.IntEnum):
         return self in (Status.OK, Status.STRAIN_LIMIT)
 
     @property
+    def pull_known(self) -> bool:
+        """True where the record says what the muscle pulls.
+
+        That is F where it pulls, and nothing (0 N) where its fibres are slack or it
+        cannot pull (``SLACK``, ``NO_PULL``).
+        """
+        return self.pulls or self in (Status.SLACK, Status.NO_PULL)
+
+    @property
     def meaning(self) -> str:
         """One sentence for users: what this status means."""
         return _MEANINGS[self]
@@ -132,6 +141,16 @@ class Equilibrium(NamedTuple):
     fibre_strain: Any
     volume: Any
     status: Any
+
+    def pull(self) -> float:
+        """The pull [N] a scalar record says the muscle exerts on its load.
+
+        F where it pulls, 0 where it cannot (see :attr:`Status.pull_known`), NaN where
+        the record does not say (no equilibrium, an unreachable target, bad input, or
+        fibres beyond their limit).
+        """
+        status = Status(int(self.status))
+        return float(self.force) if status.pulls else 0.0 if status.pull_known else math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict of a scalar record (status as its label)."""

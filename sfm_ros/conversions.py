@@ -98,18 +98,14 @@ def invalid_record(pressure: float, length: float) -> Equilibrium:
 
 
 def published_force(record: Equilibrium) -> float | None:
-    """The value for the ``force`` topic: F where it pulls, 0 where it cannot, else None.
+    """The value for the ``force`` topic: :meth:`Equilibrium.pull`, None where it is NaN.
 
     SLACK and NO_PULL are valid inputs at which the muscle exerts no pull (0 N); no
     value is published where no equilibrium exists, the input is invalid or the fibres
     would break (FIBRE_LIMIT).
     """
-    status = Status(int(record.status))
-    if status.pulls:
-        return float(record.force)
-    if status in (Status.SLACK, Status.NO_PULL):
-        return 0.0
-    return None
+    force = record.pull()
+    return None if math.isnan(force) else force
 
 
 def diagnostic_level(status: Status) -> bytes:

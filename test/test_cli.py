@@ -44,14 +44,28 @@ def test_overrides_and_parameter_files(capsys, prototype, tmp_path):
     path = tmp_path / 'p.yaml'
     path.write_text('muscle_node:\n  ros__parameters:\n' + ''.join(
         f'    {k}: {v}\n' for k, v in prototype.replace(initial_length=0.2).as_dict().items()))
-    out = run_json(capsys, 'force', '--pressure', '3e5', '--length', '0.19', '--json',
+    out = run_json(capsys, 'force', '--pressure', '1e5', '--length', '0.19', '--json',
                    '--params', str(path))
     assert out['contraction'] == pytest.approx(0.05)
+    assert out['force'] == solve_force(prototype.replace(initial_length=0.2), 1e5, 0.19).force
 
 
 def test_non_ok_results_print_status_and_null_values(capsys):
     out = run_json(capsys, 'force', '--pressure', '1000', '--length', '0.095', '--json')
     assert out['status'] == 'slack' and out['force'] is None
+
+
+@pytest.mark.parametrize('argv, status', [
+    (['pressure', '--force', '1e9', '--length', '0.095'], 'unreachable'),
+    (['length', '--pressure', '3e5', '--force', '1e9'], 'unreachable'),
+    (['force', '--pressure', '3e5', '--length', '0.2'], 'fibre_limit'),
+])
+def test_a_record_that_does_not_say_the_pull_is_printed_with_exit_code_3(
+        capsys, argv, status):
+    # a script's `p=$(sfm pressure ...)` must not go on with a NaN pressure
+    assert main(argv + ['--json']) == 3
+    out = json.loads(capsys.readouterr().out)
+    assert out['status'] == status and out['force'] is None
 
 
 @pytest.mark.parametrize('argv, fragment', [

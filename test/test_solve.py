@@ -209,6 +209,25 @@ def test_unreachable_targets_are_reported(prototype):
     assert solve_pressure(prototype, math.nan, 0.09).status is Status.INVALID_INPUT
 
 
+@pytest.mark.parametrize('pressure, length, status', [
+    (1000.0, 0.095, Status.SLACK),                # below the inflation pressure
+    (0.9 * 49883.16, 0.095, Status.NO_PULL),      # below the threshold pressure: F < 0
+    (5e5, 0.101, Status.FIBRE_LIMIT),             # exact values, but broken fibres
+    (3e5, 0.2, Status.FIBRE_LIMIT),               # beyond the fibres' reach: NaN values
+    (3e5, -1.0, Status.INVALID_INPUT),
+])
+def test_the_pull_a_record_says_is_0_where_it_cannot_pull_and_nan_where_unsaid(
+        prototype, pressure, length, status):
+    record = solve_force(prototype, pressure, length)
+    assert record.status is status
+    if status in (Status.SLACK, Status.NO_PULL):
+        assert status.pull_known and record.pull() == 0.0
+    else:
+        assert not status.pull_known and math.isnan(record.pull())
+    pulling = solve_force(prototype, 3e5, 0.095)
+    assert pulling.status.pull_known and pulling.pull() == pulling.force > 0
+
+
 def test_threshold_pressure_is_where_the_pull_starts(prototype):
     for length in (0.1, 0.095, 0.09):
         p_min = threshold_pressure(prototype, length)
