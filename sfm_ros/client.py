@@ -180,12 +180,35 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _request(args):
+    """The service call a service command asks for: (type, name, request), or None."""
+    if args.command == 'predict':
+        return PredictForce, 'predict_force', PredictForce.Request(pressure=args.pressure,
+                                                                   length=args.length)
+    if args.command == 'inverse':
+        return InversePressure, 'inverse_pressure', InversePressure.Request(
+            force=args.force, length=args.length)
+    if args.command == 'joint-pressures':
+        return JointPressures, 'joint_pressures', JointPressures.Request(
+            angle=args.angle, torque=args.torque, stiffness=args.stiffness)
+    return None
+
+
 def main(argv=None) -> int:
-    """Run one client command against the node; exit 1 when it cannot be reached."""
+    """Run one client command against the node.
+
+    Exit 1 when the node cannot be reached, 3 when it answers a service call with
+    ``success: false`` (the answer is printed all the same), else 0.
+    """
     args = _parser().parse_args(argv)
     rclpy.init()
     client = Client(args.namespace)
     try:
+        service = _request(args)
+        if service is not None:
+            response = client.call(*service)
+            _print(_message_dict(response))
+            return 0 if response.success else 3
         if args.command == 'echo':
             _echo(client, args)
         elif args.command == 'pub':
@@ -194,19 +217,6 @@ def main(argv=None) -> int:
             steps = max(args.steps, 2)
             _publish(client, args, [args.start + (args.stop - args.start) * i / (steps - 1)
                                     for i in range(steps)])
-        elif args.command == 'predict':
-            _print(_message_dict(client.call(PredictForce, 'predict_force',
-                                             PredictForce.Request(pressure=args.pressure,
-                                                                  length=args.length))))
-        elif args.command == 'inverse':
-            _print(_message_dict(client.call(InversePressure, 'inverse_pressure',
-                                             InversePressure.Request(force=args.force,
-                                                                     length=args.length))))
-        elif args.command == 'joint-pressures':
-            _print(_message_dict(client.call(JointPressures, 'joint_pressures',
-                                             JointPressures.Request(
-                                                 angle=args.angle, torque=args.torque,
-                                                 stiffness=args.stiffness))))
         else:
             _target(client, args)
     except KeyboardInterrupt:

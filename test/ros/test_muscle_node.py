@@ -236,6 +236,12 @@ def test_sfm_ros_client_talks_to_the_node(muscle_node, probe, muscle):
     answer = json.loads(result.stdout.splitlines()[-1])
     assert answer['success'] and answer['pressure'] == solve_pressure(muscle, 150.0,
                                                                       0.095).pressure
+    # an answer with success: false is printed, and exits with 3 for scripts to stop on
+    result = subprocess.run(client + ['inverse', '--force', '1e9', '--length', '0.095'],
+                            capture_output=True, text=True, env=environment, timeout=60)
+    answer = json.loads(result.stdout.splitlines()[-1])
+    assert result.returncode == 3 and not answer['success'] and answer['pressure'] is None
+    assert answer['state']['status'] == Status.UNREACHABLE
     result = subprocess.run(client + ['pub', '--pressure', '3e5', '--length', '0.095',
                                       '--count', '3'],
                             capture_output=True, text=True, env=environment, timeout=60)
