@@ -27,7 +27,8 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 
 from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
-from .params import MuscleParameters, ParameterSpec, check_value, read_parameter_section
+from .params import (PARAMETER_SPECS, MuscleParameters, ParameterSpec, check_file_types,
+                     check_value, read_parameter_section, spec_types)
 from .results import Equilibrium, Status, as_float, scalar_floats
 from .kernel import slack_angle
 from .solve import equilibrium_at, solve_force, solve_pressure, stiffness
@@ -166,6 +167,11 @@ def load_joint(path: str | Path | None = None) -> JointParameters:
         path = prototype_file().with_name('joint.yaml')
     values = read_parameter_section(path, 'joint_node')
     try:
+        # typed as rcl types them, so that a file loaded here starts the node too
+        check_file_types(values, spec_types(JOINT_SPECS))
+        for name in MUSCLES:
+            if isinstance(values.get(name), Mapping):
+                check_file_types(values[name], spec_types(PARAMETER_SPECS), f'{name}.')
         return JointParameters.from_mapping(values)
     except (TypeError, ValueError) as error:
         raise ValueError(f'{path}: {error}') from None

@@ -305,11 +305,51 @@ RosYamlLoader.add_implicit_resolver(
     list('-+0123456789.'))
 
 
+#: ROS 2's names of the parameter types, for messages.
+TYPE_NAMES = {int: 'an integer', float: 'a double', str: 'a string', bool: 'a boolean'}
+
+
+def spec_types(specs, prefix: str = '') -> dict[str, type]:
+    """The ROS 2 types of a schema's parameters, their names after ``prefix``."""
+    return {prefix + spec.name: int if spec.integer else float for spec in specs}
+
+
+def file_type_error(name: str, value: Any, kind: type) -> str | None:
+    """Why rcl would refuse a parameter file's ``value`` for ``name`` of type ``kind``.
+
+    YAML types a file's values and rcl does not convert them: an integer is no double
+    (``1`` for ``1.0``), nor a double an integer. None where rcl takes the value.
+    """
+    if kind is float and type(value) is int:
+        return (f'{name} = {value} is an integer; ROS 2 takes a double only with a '
+                f'decimal point ({float(value)!r})')
+    if type(value) is not kind:
+        return (f'{name} = {value!r} is {TYPE_NAMES.get(type(value), type(value).__name__)}'
+                f', expected {TYPE_NAMES[kind]}')
+    return None
+
+
+def check_file_types(values: Mapping[str, Any], types: Mapping[str, type],
+                     prefix: str = '') -> None:
+    """Raise ValueError for the first value of a file that rcl would refuse for its type.
+
+    ``types`` as :func:`spec_types` gives them; names it lacks are not checked here.
+    ``prefix`` is put before the names in the message (``'flexor.'``).
+    """
+    for name, value in values.items():
+        kind = types.get(name)
+        error = file_type_error(prefix + name, value, kind) if kind is not None else None
+        if error:
+            raise ValueError(error)
+
+
 def load_parameters(path: str | Path | None = None) -> MuscleParameters:
     """Load parameters from a ROS 2 parameter file (``/**/muscle_node: ros__parameters:``).
 
     A plain mapping of the schema's names is accepted too. Keys that are not model
     parameters (the node's own settings, such as ``pressure_reference``) are ignored.
+    The values are typed as rcl types them (:func:`file_type_error`), so that a file
+    loaded here starts the node too.
 
     Parameters
     ----------
@@ -325,6 +365,7 @@ def load_parameters(path: str | Path | None = None) -> MuscleParameters:
     values = read_parameter_section(path)
     model_values = {key: value for key, value in values.items() if key in SPECS_BY_NAME}
     try:
+        check_file_types(model_values, spec_types(PARAMETER_SPECS))
         return MuscleParameters.from_mapping(model_values)
     except ValueError as error:
         raise ValueError(f'{path}: {error}') from None

@@ -29,6 +29,7 @@ from std_msgs.msg import Float64
 from sfm_core import PARAMETER_SPECS, Status
 from sfm_core.joint import (JOINT_FIELDS, JOINT_SPECS, MUSCLES, JointParameters,
                             joint_forward, joint_inverse, least_co_contraction, load_joint)
+from sfm_core.params import spec_types
 from sfm_muscle.msg import JointTarget
 from sfm_muscle.srv import JointPressures
 
@@ -62,9 +63,9 @@ def joint_from_flat(values) -> JointParameters:
 
 #: The start-up check's view of the parameters (sfm_ros.startup).
 SCHEMA = startup.Schema(
-    types={**startup.model_types(JOINT_SPECS),
-           **startup.model_types(PARAMETER_SPECS, 'flexor.'),
-           **startup.model_types(PARAMETER_SPECS, 'extensor.'),
+    types={**spec_types(JOINT_SPECS),
+           **spec_types(PARAMETER_SPECS, 'flexor.'),
+           **spec_types(PARAMETER_SPECS, 'extensor.'),
            **{setting.name: type(setting.default) for setting in NODE_SETTINGS}},
     required=[*JOINT_FIELDS, *(f'{m}.{s.name}' for m in MUSCLES for s in PARAMETER_SPECS)],
     build=joint_from_flat)

@@ -26,7 +26,7 @@ from std_msgs.msg import Float64
 
 from sfm_core import (DEFAULT_MAX_PRESSURE, PARAMETER_SPECS, MuscleParameters, Status,
                       load_parameters, solve_force, solve_pressure)
-from sfm_core.params import SPECS_BY_NAME
+from sfm_core.params import SPECS_BY_NAME, spec_types
 from sfm_core.results import input_error
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
@@ -47,7 +47,7 @@ NODE_SETTINGS = (
 
 #: The start-up check's view of the parameters (sfm_ros.startup).
 SCHEMA = startup.Schema(
-    types={**startup.model_types(PARAMETER_SPECS),
+    types={**spec_types(PARAMETER_SPECS),
            **{setting.name: type(setting.default) for setting in NODE_SETTINGS}},
     required=[spec.name for spec in PARAMETER_SPECS],
     build=lambda values: MuscleParameters(**{s.name: values[s.name] for s in PARAMETER_SPECS}))

@@ -15,9 +15,7 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import yaml
 
-from sfm_core.params import RosYamlLoader, parse_value
-
-_TYPE_NAMES = {int: 'an integer', float: 'a double', str: 'a string', bool: 'a boolean'}
+from sfm_core.params import RosYamlLoader, file_type_error, parse_value
 
 
 class StartupError(Exception):
@@ -30,11 +28,6 @@ class Schema(NamedTuple):
     types: Mapping[str, type]   # every declared name (nested ones as 'flexor.name'), type
     required: Sequence[str]     # the names a parameter file must give
     build: Callable[[Mapping[str, Any]], Any]   # the model from them; ValueError if invalid
-
-
-def model_types(specs, prefix: str = '') -> dict[str, type]:
-    """The declared types of a model schema's parameters, their names after ``prefix``."""
-    return {prefix + spec.name: int if spec.integer else float for spec in specs}
 
 
 def check_arguments(argv, node_name: str, schema: Schema) -> None:
@@ -151,13 +144,9 @@ def _check_value(name: str, value: Any, where: str, declared: Mapping[str, type]
         hint = f' (did you mean {nearest[0]!r}?)' if nearest else ''
         raise StartupError(f'{where}: unknown parameter {name!r}{hint}; '
                            f'declared: {", ".join(declared)}')
-    if kind is float and type(value) is int:
-        raise StartupError(f'{where}: {name} = {value} is an integer; ROS 2 takes a '
-                           f'double only with a decimal point ({float(value)!r})')
-    if type(value) is not kind:
-        raise StartupError(f'{where}: {name} = {value!r} is '
-                           f'{_TYPE_NAMES.get(type(value), type(value).__name__)}, '
-                           f'expected {_TYPE_NAMES[kind]}')
+    error = file_type_error(name, value, kind)
+    if error:
+        raise StartupError(f'{where}: {error}')
 
 
 def _flattened(mapping, prefix=''):

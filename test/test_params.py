@@ -4,7 +4,9 @@ import math
 
 import pytest
 
-from sfm_core import PARAMETER_SPECS, MuscleParameters, dump_parameters, load_parameters
+from sfm_core import (PARAMETER_SPECS, MuscleParameters, dump_parameters, load_parameters,
+                      prototype_file)
+from sfm_core.joint import load_joint
 from sfm_core.params import SPECS_BY_NAME
 
 
@@ -72,7 +74,7 @@ def test_yaml_round_trip_and_node_settings_ignored(prototype, tmp_path):
 
 def test_bad_files_are_refused_with_the_path(tmp_path):
     path = tmp_path / 'bad.yaml'
-    path.write_text('muscle_node:\n  ros__parameters:\n    initial_length: -1\n')
+    path.write_text('muscle_node:\n  ros__parameters:\n    initial_length: -1.0\n')
     with pytest.raises(ValueError, match=f'{path}.*missing'):
         load_parameters(path)
     path.write_text(': : :')
@@ -80,6 +82,36 @@ def test_bad_files_are_refused_with_the_path(tmp_path):
         load_parameters(path)
     with pytest.raises(ValueError, match='cannot read'):
         load_parameters(tmp_path / 'absent.yaml')
+
+
+@pytest.mark.parametrize('line, message', [
+    ('initial_length: 1', 'initial_length = 1 is an integer; ROS 2 takes a double only '
+                          r'with a decimal point \(1.0\)'),
+    ('fibre_count: 12.0', 'fibre_count = 12.0 is a double, expected an integer'),
+    ('fibre_count: true', 'fibre_count = True is a boolean, expected an integer'),
+    ('chamber_radius: "0.006"', "chamber_radius = '0.006' is a string, expected a double"),
+])
+def test_files_are_typed_as_rcl_types_them(prototype, tmp_path, line, message):
+    # the node refuses such a file at start-up: the CLI and the library must too
+    name = line.split(':')[0]
+    text = dump_parameters(prototype)
+    path = tmp_path / 'typed.yaml'
+    path.write_text('\n'.join(f'    {line}' if row.strip().startswith(f'{name}:') else row
+                              for row in text.splitlines()))
+    with pytest.raises(ValueError, match=f'{path}: {message}'):
+        load_parameters(path)
+
+
+def test_a_joint_file_is_typed_as_rcl_types_it_muscles_included(tmp_path):
+    text = prototype_file().with_name('joint.yaml').read_text()
+    path = tmp_path / 'joint.yaml'
+    path.write_text(text.replace('fibre_count: 12', 'fibre_count: 12.0', 1))
+    with pytest.raises(ValueError, match=r'flexor\.fibre_count = 12.0 is a double'):
+        load_joint(path)
+    path.write_text(text.replace('pulley_radius: 0.02', 'pulley_radius: 1', 1))
+    assert 'pulley_radius: 0.02' in text
+    with pytest.raises(ValueError, match='pulley_radius = 1 is an integer'):
+        load_joint(path)
 
 
 def test_every_spec_has_unit_symbol_and_a_nonempty_range():
