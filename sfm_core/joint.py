@@ -61,6 +61,10 @@ JOINT_SPECS: tuple[ParameterSpec, ...] = (
 JOINT_FIELDS = tuple(spec.name for spec in JOINT_SPECS)
 #: The two muscles' names, as the parameter files nest them.
 MUSCLES = ('flexor', 'extensor')
+#: The ROS 2 types of a joint file's parameters, the muscles' as ``flexor.name``.
+JOINT_TYPES = {**spec_types(JOINT_SPECS),
+               **{name: kind for muscle in MUSCLES
+                  for name, kind in spec_types(PARAMETER_SPECS, f'{muscle}.').items()}}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,10 +172,7 @@ def load_joint(path: str | Path | None = None) -> JointParameters:
     values = read_parameter_section(path, 'joint_node')
     try:
         # typed as rcl types them, so that a file loaded here starts the node too
-        check_file_types(values, spec_types(JOINT_SPECS))
-        for name in MUSCLES:
-            if isinstance(values.get(name), Mapping):
-                check_file_types(values[name], spec_types(PARAMETER_SPECS), f'{name}.')
+        check_file_types(values, JOINT_TYPES)
         return JointParameters.from_mapping(values)
     except (TypeError, ValueError) as error:
         raise ValueError(f'{path}: {error}') from None

@@ -329,16 +329,26 @@ def file_type_error(name: str, value: Any, kind: type) -> str | None:
     return None
 
 
-def check_file_types(values: Mapping[str, Any], types: Mapping[str, type],
-                     prefix: str = '') -> None:
+def flattened(mapping: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Nested mappings as rcl reads them: ``{'flexor': {'a': 1}}`` is ``flexor.a``."""
+    values: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if isinstance(value, Mapping):
+            values.update(flattened(value, f'{prefix}{key}.'))
+        else:
+            values[f'{prefix}{key}'] = value
+    return values
+
+
+def check_file_types(values: Mapping[str, Any], types: Mapping[str, type]) -> None:
     """Raise ValueError for the first value of a file that rcl would refuse for its type.
 
-    ``types`` as :func:`spec_types` gives them; names it lacks are not checked here.
-    ``prefix`` is put before the names in the message (``'flexor.'``).
+    ``values`` as :func:`flattened` gives them, ``types`` as :func:`spec_types` does;
+    names ``types`` lacks are not checked here.
     """
-    for name, value in values.items():
+    for name, value in flattened(values).items():
         kind = types.get(name)
-        error = file_type_error(prefix + name, value, kind) if kind is not None else None
+        error = file_type_error(name, value, kind) if kind is not None else None
         if error:
             raise ValueError(error)
 

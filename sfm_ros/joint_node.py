@@ -27,9 +27,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from sfm_core import PARAMETER_SPECS, Status
-from sfm_core.joint import (JOINT_FIELDS, JOINT_SPECS, MUSCLES, JointParameters,
+from sfm_core.joint import (JOINT_FIELDS, JOINT_SPECS, JOINT_TYPES, MUSCLES, JointParameters,
                             joint_forward, joint_inverse, least_co_contraction, load_joint)
-from sfm_core.params import spec_types
 from sfm_muscle.msg import JointTarget
 from sfm_muscle.srv import JointPressures
 
@@ -63,11 +62,9 @@ def joint_from_flat(values) -> JointParameters:
 
 #: The start-up check's view of the parameters (sfm_ros.startup).
 SCHEMA = startup.Schema(
-    types={**spec_types(JOINT_SPECS),
-           **spec_types(PARAMETER_SPECS, 'flexor.'),
-           **spec_types(PARAMETER_SPECS, 'extensor.'),
+    types={**JOINT_TYPES,
            **{setting.name: type(setting.default) for setting in NODE_SETTINGS}},
-    required=[*JOINT_FIELDS, *(f'{m}.{s.name}' for m in MUSCLES for s in PARAMETER_SPECS)],
+    required=list(JOINT_TYPES),        # every parameter of the joint and its muscles
     build=joint_from_flat)
 
 

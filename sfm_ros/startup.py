@@ -15,7 +15,7 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import yaml
 
-from sfm_core.params import RosYamlLoader, file_type_error, parse_value
+from sfm_core.params import RosYamlLoader, file_type_error, flattened, parse_value
 
 
 class StartupError(Exception):
@@ -130,7 +130,7 @@ def _file_section(path: Path, node_name: str, namespace: str) -> dict:
                 f'{path}: section {key!r} applies only to a node outside any namespace, '
                 f'and this one is {full_name}: key it "/**/{node_name}"')
         if key in (node_name, full_name, '/**', f'/**/{node_name}'):
-            values.update(_flattened(section['ros__parameters']))
+            values.update(flattened(section['ros__parameters']))
     if not values:
         raise StartupError(f'{path}: no section for {full_name} '
                            f'(expected "/**/{node_name}: ros__parameters: ...")')
@@ -147,14 +147,3 @@ def _check_value(name: str, value: Any, where: str, declared: Mapping[str, type]
     error = file_type_error(name, value, kind)
     if error:
         raise StartupError(f'{where}: {error}')
-
-
-def _flattened(mapping, prefix=''):
-    """Nested mappings as rcl reads them: ``{'flexor': {'a': 1}}`` is ``flexor.a``."""
-    values = {}
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            values.update(_flattened(value, f'{prefix}{key}.'))
-        else:
-            values[f'{prefix}{key}'] = value
-    return values
