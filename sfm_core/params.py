@@ -306,7 +306,8 @@ RosYamlLoader.add_implicit_resolver(
 
 
 #: ROS 2's names of the parameter types, for messages.
-TYPE_NAMES = {int: 'an integer', float: 'a double', str: 'a string', bool: 'a boolean'}
+TYPE_NAMES = {int: 'an integer', float: 'a double', str: 'a string', bool: 'a boolean',
+              type(None): 'empty (null)', list: 'a list'}
 
 
 def spec_types(specs, prefix: str = '') -> dict[str, type]:

@@ -90,6 +90,8 @@ def test_bad_files_are_refused_with_the_path(tmp_path):
     ('fibre_count: 12.0', 'fibre_count = 12.0 is a double, expected an integer'),
     ('fibre_count: true', 'fibre_count = True is a boolean, expected an integer'),
     ('chamber_radius: "0.006"', "chamber_radius = '0.006' is a string, expected a double"),
+    ('fibre_area: null', r'fibre_area = None is empty \(null\), expected a double'),
+    ('fibre_area: [2.0e-7]', r'fibre_area = \[2e-07\] is a list, expected a double'),
 ])
 def test_files_are_typed_as_rcl_types_them(prototype, tmp_path, line, message):
     # the node refuses such a file at start-up: the CLI and the library must too
