@@ -24,6 +24,11 @@ that is the **equilibrium curve** of the length, along which the solver searches
 (:func:`curve_point`). The forward solve finds where its pressure is p, the inverse
 where its force is F.
 
+The curve starts at phi = 0 at the bulging pressure p* = K_r / r0. Below it the wall
+stays straight (:func:`straight_state`): where l > l0 the taut fibres pull through the
+straight tube, F = N Ef Af (l / l0 - 1) - p pi r0^2, and the bulged branch continues
+that force at p*; where l <= l0 the fibres are slack.
+
 Everything here is plain arithmetic on floats with :mod:`math`, so that
 :mod:`sfm_core.solve`'s kernel can be compiled by numba as it is.
 """
@@ -172,6 +177,31 @@ def state(c: ModelConstants, pressure: float, length: float, phi: float) -> Stat
                               force, max_radius,
                               (max_radius - c.chamber_radius) / c.chamber_radius, strain,
                               volume))
+
+
+def straight_state(c: ModelConstants, pressure: float, length: float) -> State:
+    """The :class:`State` of the straight tube (phi = 0): a stretched muscle below p*.
+
+    As phi -> 0, eq. (4) divided by l tends to K_r - p r0: below the bulging pressure
+    p* = K_r / r0 = E s (r0 - ri) / (ri r0) the wall's hoop pre-stress on the caps holds
+    it straight, whatever its fibres carry. (8), (7) and (6) at phi = 0 give lf = l and
+    T = Ef Af (l / l0 - 1); (5) gives F = N T - p pi r0^2. The arc's radius R is
+    infinite, the widest section is the caps' r0 and the volume a cylinder's.
+    """
+    r0 = c.end_cap_radius
+    cap_area = math.pi * r0 * r0
+    strain = (length - c.initial_length) / c.initial_length
+    tension = c.fibre_stiffness * strain
+    return _new_named(State, (math.inf, length, tension,
+                              c.fibre_count * tension - pressure * cap_area, r0,
+                              (r0 - c.chamber_radius) / c.chamber_radius, strain,
+                              cap_area * length))
+
+
+def straight_sensitivities(c: ModelConstants) -> tuple[float, float]:
+    """``(dF/dl [N/m], dF/dp [N/Pa])`` of the straight tube: N Ef Af / l0 and -pi r0^2."""
+    return (c.fibre_count * c.fibre_stiffness / c.initial_length,
+            -math.pi * c.end_cap_radius * c.end_cap_radius)
 
 
 def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: float,

@@ -7,8 +7,10 @@ solves are root finds along the equilibrium curve of one length
 where its force is F. The physical equilibrium is the one reached continuously from the
 straight tube, so the search wants the *first*:
 
-* The curve starts at phi = 0 at the inflation pressure K_r / r0 (below it no barrel
-  opens: ``SLACK``); for l < l0 the fibres are slack up to phi0 (sin phi0 / phi0 =
+* The curve starts at phi = 0 at the bulging pressure p* = K_r / r0. Below it no
+  barrel opens and the tube stays straight: stretched (l > l0), its taut fibres pull
+  (:func:`sfm_core.equilibrium.straight_state`, phi = 0 in the record); otherwise its
+  fibres are ``SLACK``. For l < l0 the fibres are slack up to phi0 (sin phi0 / phi0 =
   l / l0), and a root there is ``SLACK`` too.
 * Its pressure then rises to at most one peak (past it lies a spurious root with the
   wall over-stretched). The domain ends at phi = pi / 2, where the wall leaves the caps
@@ -27,7 +29,8 @@ from __future__ import annotations
 import math
 import sys
 
-from .equilibrium import CurvePoint, curve_point, force_sensitivities, state
+from .equilibrium import (CurvePoint, curve_point, force_sensitivities, state,
+                          straight_sensitivities, straight_state)
 from .params import ModelConstants
 from .results import Status
 
@@ -220,11 +223,14 @@ def _record(c: ModelConstants, pressure: float, length: float, phi: float,
             status: int) -> Record:
     """``(values, status)`` of the result record at an angle (see :class:`Equilibrium`)."""
     contraction = (c.initial_length - length) / c.initial_length
-    if status == _OK and phi > 0.0:
-        s = state(c, pressure, length, phi)
+    # phi = 0: the straight tube, whose fibres are taut only where it is stretched
+    if status == _OK and (phi > 0.0 or (phi == 0.0 and length > c.initial_length)):
+        s = state(c, pressure, length, phi) if phi > 0.0 else straight_state(
+            c, pressure, length)
         if s.fibre_tension <= 0.0:
             status = _SLACK
-        elif not (math.isfinite(s.force) and math.isfinite(s.curvature_radius)):
+        elif not (math.isfinite(s.force)
+                  and (phi == 0.0 or math.isfinite(s.curvature_radius))):
             status = _NO_EQUILIBRIUM
         else:
             status = (_FIBRE_LIMIT if s.fibre_strain > c.max_fibre_strain
@@ -234,7 +240,7 @@ def _record(c: ModelConstants, pressure: float, length: float, phi: float,
                     s.fibre_length, s.fibre_tension, s.max_radius, s.max_strain,
                     s.fibre_strain, s.volume), status
     elif status == _OK:
-        status = _SLACK                # phi = 0: the barrel has not opened
+        status = _SLACK                # straight and not stretched: the fibres are slack
     return (_NAN, pressure, length, contraction, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
             _NAN, _NAN), status
 
@@ -256,7 +262,7 @@ def forward_kernel(c: ModelConstants, pressure: float, length: float) -> Record:
     start = slack_angle(c, length)
     point = curve_point(c, length, start, False)
     if pressure <= max(point.pressure, c.inflation_pressure):
-        return _record(c, pressure, length, _NAN, _SLACK)
+        return _record(c, pressure, length, 0.0, _OK)     # straight: taut or slack
     if start >= _HALF_PI:
         return _record(c, pressure, length, _NAN, _NO_EQUILIBRIUM)
     code, phi, _, _ = _first_root(c, length, False, pressure, start, point, _HALF_PI)
@@ -277,6 +283,19 @@ def inverse_kernel(c: ModelConstants, force: float, length: float,
     point = curve_point(c, length, start, True)
     # the physical branch starts above this pressure (as the forward solve's test)
     slack_pressure = max(point.pressure, c.inflation_pressure)
+    if length > c.initial_length:
+        # the straight tube first: its pull N T - p pi r0^2 falls from the fibres' passive
+        # pull as p rises to p*, below every pressure of the bulged branch
+        cap_area = math.pi * c.end_cap_radius * c.end_cap_radius
+        # its pull at 0 Pa as the forward solve computes it: no rounding between them
+        passive = straight_state(c, 0.0, length).force
+        pressure = (passive - force) / cap_area
+        # (a target within rounding of the branch's ends is at them: 0 Pa, p*)
+        rounding = _TOLERANCE * passive / cap_area
+        if -rounding <= pressure <= slack_pressure + rounding:
+            pressure = min(max(pressure, 0.0), slack_pressure)
+            if pressure <= max_pressure:
+                return _record(c, pressure, length, 0.0, _OK)
     if start >= _HALF_PI or max_pressure <= slack_pressure:
         return _record(c, _NAN, length, _NAN, _UNREACHABLE)
     code, phi, pressure, pressure_slope = _first_root(c, length, True, force, start, point,
@@ -294,7 +313,12 @@ def inverse_kernel(c: ModelConstants, force: float, length: float,
 
 def sensitivity_kernel(c: ModelConstants, pressure: float, length: float,
                        phi: float) -> tuple[float, float]:
-    """``(dF/dl, dF/dp)`` at an equilibrium angle, NaN where there is none."""
+    """``(dF/dl, dF/dp)`` at an equilibrium angle, NaN where there is none.
+
+    At phi = 0 that is the straight tube's, where it is stretched (below p*).
+    """
+    if phi == 0.0 and length > c.initial_length and pressure <= c.inflation_pressure:
+        return straight_sensitivities(c)
     if not 0.0 < phi <= _HALF_PI:
         return _NAN, _NAN
     return force_sensitivities(c, pressure, length, phi)

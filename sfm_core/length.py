@@ -11,7 +11,8 @@ from .results import Equilibrium, Status, scalar_floats
 from .kernel import MAX_ITERATIONS
 from .solve import solve_force, stiffness
 
-_TOLERANCE = 4.0 * np.finfo(float).eps
+_EPSILON = float(np.finfo(float).eps)
+_TOLERANCE = 4.0 * _EPSILON
 
 
 def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
@@ -33,8 +34,12 @@ def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
     Returns
     -------
     Equilibrium
-        The forward solution at the length found (``length`` [m]). UNREACHABLE where
-        no length up to the fibres' reach carries the load at this pressure;
+        The forward solution at the length found (``length`` [m]), whose force is the
+        load (to 1e-9 of eq. (5)'s terms, :func:`carries`). UNREACHABLE, with NaN
+        values, where no equilibrium with phi <= pi / 2 up to the fibres' reach carries
+        the load at this pressure (below the length where the wall reaches a half
+        circle the muscle pulls more than a light load: the free contraction at high
+        pressure is such a case);
         INVALID_INPUT for a non-finite pressure or a negative or non-finite load.
 
     Raises
@@ -49,6 +54,19 @@ def solve_length(params: MuscleParameters, pressure, force) -> Equilibrium:
     records = [_length_scalar(params, a, b) for a, b in zip(p.flat, f.flat)]
     *values, status = (np.reshape(v, p.shape) for v in zip(*records))
     return Equilibrium._make([*values, status.astype(np.int8)])
+
+
+def carries(params: MuscleParameters, record: Equilibrium, load: float) -> bool:
+    """True where the scalar ``record``'s force is ``load`` [N], to 1e-9 of eq. (5)'s terms.
+
+    Those are the load, the fibres' N T and the pressure's p pi r_max^2; or to the
+    resolution of a pull, 16 eps N Ef Af (a length known to rounding knows the fibres'
+    pull no better: the muscle at rest, l0 at 0 Pa, is such a case).
+    """
+    terms = (load, params.fibre_count * abs(record.fibre_tension),
+             abs(record.pressure) * math.pi * record.max_radius ** 2)
+    resolution = 16.0 * _EPSILON * params.fibre_count * params.fibre_stiffness
+    return abs(record.force - load) <= max(1e-9 * max(terms), resolution)
 
 
 def _no_length(params, pressure, length, status) -> Equilibrium:
@@ -78,9 +96,13 @@ def _length_scalar(params, pressure, target) -> Equilibrium:
             lo = length
         if found and (abs(newton - length) <= _TOLERANCE * length
                       or hi - lo <= _TOLERANCE * hi):
-            if lo < newton < hi or newton == length:
+            if not (lo < newton < hi or newton == length):
+                record = solve_force(params, pressure, hi)
+            if carries(params, record, target):
                 return record
-            return solve_force(params, pressure, hi)
+            # the bracket closed on a jump of F(l): where the wall reaches a half circle
+            # (phi = pi / 2) below this length, no equilibrium carries the load
+            break
         length = newton if lo < newton < hi else 0.5 * (lo + hi)
-    return _no_length(params, pressure, length, Status.UNREACHABLE if not found
-                      else Status.NOT_CONVERGED)
+    return _no_length(params, pressure, math.nan, Status.UNREACHABLE if not found or (
+        hi - lo <= _TOLERANCE * hi) else Status.NOT_CONVERGED)

@@ -113,11 +113,20 @@ def equilibrium_at(params: MuscleParameters, length: float, phi: float) -> Equil
 
 
 def threshold_pressure(params: MuscleParameters, length, max_pressure=DEFAULT_MAX_PRESSURE):
-    """The gauge pressure p_min(l) [Pa] below which the muscle cannot pull at ``length``.
+    """The least gauge pressure p_min(l) >= 0 [Pa] at which the muscle pulls at ``length``.
 
-    It is the inverse solve for F = 0; NaN where none exists up to ``max_pressure``.
+    Stretched (l > l0), its fibres pull at 0 Pa through the straight tube: 0. Otherwise
+    the inverse solve for F = 0. NaN where no pressure up to ``max_pressure`` [Pa] gives
+    a pull, and for invalid inputs (as :func:`solve_pressure`).
     """
-    return solve_pressure(params, 0.0, length, max_pressure).pressure
+    pressure = solve_pressure(params, 0.0, length, max_pressure).pressure
+    unpressurised = solve_force(params, 0.0, length)
+    # (the inverse's pressure is NaN only where the bound or the length is invalid, or
+    # no pressure gives F = 0: its record says which)
+    valid = np.isfinite(max_pressure) & (np.asarray(max_pressure) > 0.0)
+    pulls = np.isin(unpressurised.status, (Status.OK, Status.STRAIN_LIMIT)) & valid
+    result = np.where(pulls, 0.0, pressure)
+    return float(result) if result.ndim == 0 else result
 
 
 def stiffness(params: MuscleParameters, equilibrium: Equilibrium) -> Stiffness:

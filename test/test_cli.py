@@ -31,8 +31,18 @@ def test_pressure_and_length_commands(capsys, prototype):
     out = run_json(capsys, 'pressure', '--force', '150', '--length', '0.095', '--json')
     assert out['pressure'] == solve_pressure(prototype, 150.0, 0.095).pressure
     assert out['force'] == pytest.approx(150.0, rel=1e-12)
-    out = run_json(capsys, 'length', '--pressure', '3e5', '--force', '0', '--json')
-    assert out['length'] == solve_length(prototype, 3e5, 0.0).length
+    out = run_json(capsys, 'length', '--pressure', '1e5', '--force', '0', '--json')
+    assert out['length'] == solve_length(prototype, 1e5, 0.0).length
+    assert out['force'] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_load_no_equilibrium_carries_exits_3(capsys):
+    # at 3 bar the wall reaches a half circle before the muscle's pull falls to 0 N: the
+    # free contraction, and a light load, have no equilibrium with phi <= pi / 2
+    for load in ('0', '50'):
+        assert main(['length', '--pressure', '3e5', '--force', load, '--json']) == 3
+        out = json.loads(capsys.readouterr().out)
+        assert out['status'] == 'unreachable' and out['length'] is None
 
 
 def test_overrides_and_parameter_files(capsys, prototype, tmp_path):

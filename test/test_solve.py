@@ -340,6 +340,19 @@ def curve_by_scan(params, length):
     return p, F, T
 
 
+def straight_pull(params, pressure, length):
+    """F = N Ef Af (l / l0 - 1) - p pi r0^2, the stretched straight tube's pull [N]."""
+    return (params.fibre_count * params.fibre_stiffness * (length / params.initial_length - 1)
+            - pressure * math.pi * params.end_cap_radius**2)
+
+
+def straight_scale(params, pressure, length):
+    """The larger of the straight pull's two terms [N]: what its rounding is relative to."""
+    return max(params.fibre_count * params.fibre_stiffness * abs(length / params.initial_length
+                                                                 - 1),
+               abs(pressure) * math.pi * params.end_cap_radius**2)
+
+
 def first_root_by_scan(params, pressure, length):
     """The first grid cell of (0, pi/2] where eq. (4) changes sign (or None)."""
     p, _, _ = curve_by_scan(params, length)
@@ -384,7 +397,13 @@ def test_forward_terminates_and_ok_means_the_first_root(prototype, exact_residua
     assert batch.status[0] == record.status
     np.testing.assert_allclose(batch.phi[0], record.phi, rtol=1e-13)
     scan = first_root_by_scan(params, pressure, length)
-    if record.status.has_equilibrium:
+    if record.status.has_equilibrium and record.phi == 0:
+        # the straight tube: stretched, below the bulging pressure, pulling through its fibres
+        assert length > params.initial_length and pressure <= params.inflation_pressure
+        assert record.force == pytest.approx(straight_pull(params, pressure, length),
+                                             rel=1e-9, abs=1e-9 * straight_scale(
+                                                 params, pressure, length))
+    elif record.status.has_equilibrium:
         # where the terms of eq. (4) nearly cancel (a few hundred Pa, not pulling), one
         # ulp of phi leaves ~3e-10 of it: there phi must be the 40-digit root to a few ulps
         assert max(exact_residual(params, record)) <= 1e-9 or record.phi == pytest.approx(
