@@ -48,6 +48,11 @@ FIELD_UNITS = {
 }
 
 
+#: What each branch of the model means, as the text output says it.
+BRANCHES = {'straight': 'the wall is straight (below p*), the stretched fibres pull',
+            'bulged': 'the wall bulges into a barrel'}
+
+
 class UsageError(Exception):
     """Bad input on the command line: reported in one line, exit code 2."""
 
@@ -215,6 +220,9 @@ def _print_record(record: Equilibrium, as_json: bool) -> None:
     for name, value in values.items():
         if name == 'status':
             print(f'{"status":>17}  {value}: {status.meaning}')
+        elif name == 'branch':
+            if value:
+                print(f'{"branch":>17}  {value}: {BRANCHES[value]}')
         else:
             print(f'{name:>17}  {value:.10g} {FIELD_UNITS[name]}')
 

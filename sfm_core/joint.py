@@ -12,7 +12,11 @@ and the joint feels the torque and the stiffness
 
 Co-contraction (both pressures up) raises K at the same tau: that is what the inverse
 solves use. A muscle that cannot pull at its length and pressure (slack, or below its
-threshold pressure) goes slack: it adds neither force nor stiffness.
+threshold pressure) goes slack: it adds neither force nor stiffness. A muscle stretched
+past its rest length l0 pulls at 0 Pa already, through its taut fibres (the straight
+tube, N Ef Af (l / l0 - 1), with the stiffness N Ef Af / l0): near the ends of a range
+that stretches one, that passive pull sets the joint's torque and stiffness, and the
+least a muscle can pull is its pull at 0 Pa, not 0 N.
 """
 
 from __future__ import annotations
@@ -260,10 +264,16 @@ def _pull(params: MuscleParameters, record: Equilibrium) -> _Muscle:
 
 
 def _muscle_at_force(params: MuscleParameters, force: float, length: float, bound: float):
-    """The muscle pulling ``force`` [N] at ``length`` with the least pressure: 0 for 0 N."""
-    if force <= 0.0:
-        return 0.0, _pull(params, solve_force(params, 0.0, length))
-    record = solve_pressure(params, force, length, bound)
+    """The muscle pulling ``force`` [N] at ``length`` with the least pressure.
+
+    0 Pa for its pull at 0 Pa, to 1e-12 (0 N, or a stretched muscle's passive pull,
+    which a co-contraction's arithmetic knows only to rounding: an inverse solve of a
+    hair more would find the pressure past the dip of its pull where it comes back).
+    """
+    unpressurised = _pull(params, solve_force(params, 0.0, length))
+    if abs(max(force, 0.0) - unpressurised.force) <= 1e-12 * unpressurised.force:
+        return 0.0, unpressurised
+    record = solve_pressure(params, max(force, 0.0), length, bound)
     return record.pressure, _pull(params, record)
 
 
@@ -313,9 +323,11 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
     with both pulling (one slack, at the least co-contraction; or a start too far),
     the co-contraction range is sampled (each muscle's pressure by its inverse solve)
     and the first sampled interval that brackets the target is searched by a
-    bracketed secant iteration. Where the target is outside what pressures in
+    bracketed secant iteration. A stretched muscle's passive pull counts: at 0 Pa it
+    pulls through its fibres, and its pressure lowers that pull up to p* (the straight
+    tube) before it raises it. Where the target is outside what pressures in
     [0, max_pressure] give, the state is UNREACHABLE with NaN pressures and the
-    nearest reachable (torque, stiffness).
+    nearest reachable (torque, stiffness), a state the inverse reaches.
     """
     if not all(math.isfinite(v) for v in (angle, torque, stiffness_target)) or not (
             joint.min_angle <= angle <= joint.max_angle):
@@ -334,18 +346,24 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
     if span is None:
         return _unusable(joint, angle, Status.UNREACHABLE)
     low_torque, high_torque = span
-    reachable_torque = min(max(torque, low_torque), high_torque)
+    # a hair inside the span: at its very ends one pull is a muscle's strongest, which an
+    # inverse solve may round past
+    inset = 1e-10 * (high_torque - low_torque)
+    reachable_torque = min(max(torque, low_torque + inset), high_torque - inset)
     samples = _samples(joint, angle, reachable_torque, _SAMPLES)
     if not samples:
         return _unreachable(joint, angle, reachable_torque, math.nan)
     stiffnesses = [sample[3].stiffness for sample in samples]
     reachable_stiffness = min(max(stiffness_target, min(stiffnesses)), max(stiffnesses))
-    # (a target on the region's edge is reached to rounding: the edge is computed)
-    if not (_close(reachable_torque, torque, high_torque - low_torque)
-            and _close(reachable_stiffness, stiffness_target, max(stiffnesses))):
-        return _unreachable(joint, angle, reachable_torque, reachable_stiffness)
     nearest = min((sample[3] for sample in samples),
                   key=lambda state: abs(state.stiffness - stiffness_target))
+    if not _close(reachable_torque, torque, high_torque - low_torque):
+        # beyond the torque span: the nearest is a state at its end (the stiffness there
+        # may jump where the antagonist starts to pull, so not a clamp of the samples')
+        return _unreachable(joint, angle, nearest.torque, nearest.stiffness)
+    # (a target on the region's edge is reached to rounding: the edge is computed)
+    if not _close(reachable_stiffness, stiffness_target, max(stiffnesses)):
+        return _unreachable(joint, angle, reachable_torque, reachable_stiffness)
     for left, right in zip(samples, samples[1:]):
         below = left[3].stiffness - stiffness_target, right[3].stiffness - stiffness_target
         if below[0] * below[1] <= 0.0:
@@ -366,12 +384,25 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
 def _samples(joint, angle, torque, count):
     """States along the co-contraction of ``torque`` in ``count`` intervals, ends included.
 
+    With the co-contractions where a stretched muscle is unpressurised or at p* beside
+    them.
+
     ``(flexor pull, p1, p2, JointState)`` each, those with a stiffness only (a pull a
     stretched muscle cannot lower itself to has none).
     """
     least, most = _co_contraction_range(joint, angle, torque)
-    inner = [_at_flexor_force(joint, angle, torque, least[0] + (most[0] - least[0]) * k / count)
-             for k in range(1, count)]
+    pulls = [least[0] + (most[0] - least[0]) * k / count for k in range(1, count)]
+    # where a stretched muscle is unpressurised and where its tube opens (p*), its
+    # stiffness turns over a sliver of pulls the grid would step across: samples too
+    r = joint.pulley_radius
+    for params, length, offset in zip((joint.flexor, joint.extensor), joint.lengths(angle),
+                                      (0.0, torque / r)):
+        if length > params.initial_length:
+            for pressure in (0.0, min(params.inflation_pressure, joint.max_pressure)):
+                pull = _pull(params, solve_force(params, pressure, length)).force + offset
+                if least[0] < pull < most[0]:
+                    pulls.append(pull)
+    inner = [_at_flexor_force(joint, angle, torque, pull) for pull in sorted(pulls)]
     return [s for s in (least, *inner, most) if math.isfinite(s[3].stiffness)]
 
 
@@ -444,12 +475,15 @@ def _unreachable(joint, angle, torque, stiff) -> JointState:
 @_over_arrays
 def least_co_contraction(joint: JointParameters, angle, torque,
                          min_pressure=0.0) -> JointState:
-    """The torque with the least co-contraction: the antagonist at ``min_pressure``.
+    """The torque with the least co-contraction: one muscle at ``min_pressure``.
 
-    The muscle that pulls against the torque gets ``min_pressure`` [Pa] (its pull there,
-    0 where it cannot pull), the other the least pressure that makes up the torque.
-    UNREACHABLE, with the nearest reachable torque, where that would need more than
-    ``max_pressure``.
+    Both muscles at ``min_pressure`` [Pa] give the torque tau0 = r (F1 - F2) (each pull
+    0 where the muscle cannot pull there, its fibres' passive pull where it is
+    stretched). For a torque above tau0 the extensor stays at ``min_pressure`` and the
+    flexor gets the least pressure that makes up the torque; below it, the other way
+    round (at a range's end a stretched flexor's passive pull may exceed the torque
+    asked for: the extensor then pulls against it). UNREACHABLE, with the nearest
+    reachable torque, where that would need more than ``max_pressure``.
     """
     if not (all(math.isfinite(v) for v in (angle, torque, min_pressure))
             and joint.min_angle <= angle <= joint.max_angle
@@ -457,18 +491,26 @@ def least_co_contraction(joint: JointParameters, angle, torque,
         return _unusable(joint, angle, Status.INVALID_INPUT)
     l1, l2 = joint.lengths(angle)
     r = joint.pulley_radius
-    flexing = torque >= 0.0
-    agonist, antagonist = ((joint.flexor, joint.extensor) if flexing
-                           else (joint.extensor, joint.flexor))
-    l_agonist, l_antagonist = (l1, l2) if flexing else (l2, l1)
-    against = _pull(antagonist, solve_force(antagonist, min_pressure, l_antagonist))
-    needed = against.force + abs(torque) / r
-    pressure, pulling = _muscle_at_force(agonist, needed, l_agonist, joint.max_pressure)
+    held = (_pull(joint.flexor, solve_force(joint.flexor, min_pressure, l1)),
+            _pull(joint.extensor, solve_force(joint.extensor, min_pressure, l2)))
+    if not all(muscle.record.status.pull_known for muscle in held):
+        return _unusable(joint, angle, next(m.record.status for m in held
+                                            if not m.record.status.pull_known))
+    flexing = torque >= r * (held[0].force - held[1].force)
+    raised = 0 if flexing else 1                 # the muscle that makes up the torque
+    against = held[1 - raised]
+    params, length = ((joint.flexor, l1), (joint.extensor, l2))[raised]
+    needed = against.force + (torque if flexing else -torque) / r
+    if needed <= held[raised].force:
+        pressure, pulling = min_pressure, held[raised]     # tau0 itself: both held
+    else:
+        pressure, pulling = _muscle_at_force(params, needed, length, joint.max_pressure)
     if not math.isfinite(pressure):
-        strongest = _pull(agonist, solve_force(agonist, joint.max_pressure, l_agonist))
-        nearest = math.copysign(r * max(strongest.force - against.force, 0.0), torque)
+        strongest = _pull(params, solve_force(
+            params, _strongest_pressure(params, length, joint.max_pressure), length))
+        nearest = r * (strongest.force - against.force)
         state = _unusable(joint, angle, Status.UNREACHABLE)
-        return state._replace(reachable_torque=nearest)
+        return state._replace(reachable_torque=nearest if flexing else -nearest)
     if flexing:
         return _state(joint, angle, pressure, min_pressure, pulling, against)
     return _state(joint, angle, min_pressure, pressure, against, pulling)
@@ -520,25 +562,75 @@ def _series_strain_angle(c, length: float, strain: float) -> float:
                _HALF_PI)
 
 
-def _strongest(joint, angle):
-    """Each muscle's pull at the highest usable pressure, or None where one has none."""
-    l1, l2 = joint.lengths(angle)
-    bound = joint.max_pressure
-    m1 = _pull(joint.flexor, solve_force(
-        joint.flexor, _strongest_pressure(joint.flexor, l1, bound), l1))
-    m2 = _pull(joint.extensor, solve_force(
-        joint.extensor, _strongest_pressure(joint.extensor, l2, bound), l2))
-    if not (m1.record.status.has_equilibrium and m2.record.status.has_equilibrium):
-        return None
-    return m1.force, m2.force
+def _pull_spans(joint, angle):
+    """Each muscle's ``(least, most)`` pull [N] over the pressures it is given, or None.
+
+    The least is 0 where the muscle is not stretched, and :func:`_weakest_pressure`'s
+    pull where it is; the most its pull at the highest usable pressure (0 for a muscle
+    slack up to it) or at 0 Pa, whichever is more. None where a muscle's pull is not
+    known there (no equilibrium).
+    """
+    spans = []
+    for params, length in zip((joint.flexor, joint.extensor), joint.lengths(angle)):
+        pulls = [_pull(params, solve_force(params, pressure, length)) for pressure in (
+            _weakest_pressure(params, length, joint.max_pressure), 0.0,
+            _strongest_pressure(params, length, joint.max_pressure))]
+        if not all(pull.record.status.pull_known for pull in pulls):
+            return None
+        # (a stretched muscle's passive pull, at 0 Pa, may be more than at the bound)
+        spans.append((pulls[0].force, max(pulls[1].force, pulls[2].force)))
+    return spans
+
+
+def _weakest_pressure(params: MuscleParameters, length: float, bound: float) -> float:
+    """The pressure in [0, ``bound``] [Pa] at which a muscle pulls least at ``length``.
+
+    0 for a muscle that is not stretched (it pulls nothing there). A stretched one pulls
+    through its straight tube N Ef Af (l / l0 - 1) - p pi r0^2, less as p rises to p*;
+    past p* its barrel opens and the pull dips on a little further (the caps' pressure
+    load grows faster than the fibres' tension) before it rises: its least is at the
+    dip's bottom, the first angle where the equilibrium curve's force turns up.
+    """
+    c = params.constants
+    if not length > c.initial_length:
+        return 0.0
+    if bound <= c.inflation_pressure:
+        return bound
+    point = curve_point(c, length, 0.0)
+    if not point.force_slope < 0.0:
+        return c.inflation_pressure
+    # bracket the bottom: angles doubling until the force turns up (or the pressure
+    # passes the bound), then bisection on the sign of dF/dphi
+    lo, hi = 0.0, 1e-6
+    while hi < _HALF_PI:
+        point = curve_point(c, length, hi)
+        if not (point.force_slope < 0.0 and point.pressure_slope > 0.0
+                and point.pressure < bound):
+            break
+        lo, hi = hi, min(2.0 * hi, _HALF_PI)
+    for _ in range(MAX_ITERATIONS):
+        middle = 0.5 * (lo + hi)
+        if not lo < middle < hi:
+            break
+        point = curve_point(c, length, middle)
+        if point.force_slope < 0.0 and point.pressure_slope > 0.0 and point.pressure < bound:
+            lo = middle
+        else:
+            hi = middle
+    return min(curve_point(c, length, lo, False).pressure, bound)
 
 
 def _torque_span(joint, angle):
-    """``(lowest, highest)`` torque pressures in [0, bound] give at ``angle`` [N m]."""
-    strongest = _strongest(joint, angle)
-    if strongest is None:
+    """``(lowest, highest)`` torque [N m] pressures in [0, bound] give at ``angle``.
+
+    The extensor's most pull against the flexor's least, and the other way round.
+    """
+    spans = _pull_spans(joint, angle)
+    if spans is None:
         return None
-    return -joint.pulley_radius * strongest[1], joint.pulley_radius * strongest[0]
+    (least1, most1), (least2, most2) = spans
+    r = joint.pulley_radius
+    return r * (least1 - most2), r * (most1 - least2)
 
 
 def _at_flexor_force(joint, angle, torque, pull):
@@ -551,11 +643,15 @@ def _at_flexor_force(joint, angle, torque, pull):
 
 
 def _co_contraction_range(joint, angle, torque):
-    """The least and the most co-contraction that give ``torque`` (two such tuples)."""
-    strong_flexor, strong_extensor = _strongest(joint, angle)
+    """The least and the most co-contraction that give ``torque`` (two such tuples).
+
+    As the flexor's pull F1, with the extensor's F1 - torque / r: both within the pulls
+    their pressures give (:func:`_pull_spans`).
+    """
+    (least1, most1), (least2, most2) = _pull_spans(joint, angle)
     r = joint.pulley_radius
-    least = max(0.0, torque / r)
-    most = min(strong_flexor, strong_extensor + torque / r)
+    least = max(least1, least2 + torque / r)
+    most = min(most1, most2 + torque / r)
     # the bound's own pulls, exactly: an inverse solve at them could round past it
     return (_at_flexor_force(joint, angle, torque, least),
             _at_flexor_force(joint, angle, torque, max(least, most * (1.0 - 1e-12))))

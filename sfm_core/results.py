@@ -108,9 +108,9 @@ class Equilibrium(NamedTuple):
     contraction : numeric [1]
         (l0 - l) / l0, the contraction ratio (0.05 is the paper's 5 %).
     phi : numeric [rad]
-        Half-angle of the arc the wall takes.
+        Half-angle of the arc the wall takes; 0 for the straight tube (:attr:`straight`).
     curvature_radius : numeric [m]
-        R, radius of that arc (eq. 8).
+        R, radius of that arc (eq. 8); inf for the straight tube.
     fibre_length : numeric [m]
         lf, length of each fibre (eq. 7).
     fibre_tension : numeric [N]
@@ -152,11 +152,27 @@ class Equilibrium(NamedTuple):
         status = Status(int(self.status))
         return float(self.force) if status.pulls else 0.0 if status.pull_known else math.nan
 
+    @property
+    def straight(self):
+        """Whether the wall is straight, phi = 0: a bool, or an array of them.
+
+        That is a muscle stretched past l0 below its bulging pressure p*, whose taut
+        fibres pull through the straight tube; False where the wall bulges into a barrel
+        and where the record holds no equilibrium (phi NaN).
+        """
+        return np.equal(self.phi, 0.0) if np.ndim(self.phi) else self.phi == 0.0
+
+    @property
+    def branch(self) -> str:
+        """``'straight'``, ``'bulged'``, or ``''`` where a scalar record has no angle."""
+        return 'straight' if self.straight else 'bulged' if self.phi > 0.0 else ''
+
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict of a scalar record (status as its label)."""
+        """A JSON-ready dict of a scalar record (status as its label, then the branch)."""
         values: dict[str, Any] = {name: float(value) for name, value in self._asdict().items()
                                   if name != 'status'}
         values['status'] = Status(int(self.status)).label
+        values['branch'] = self.branch or None
         return values
 
 

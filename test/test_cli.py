@@ -12,7 +12,7 @@ from sfm_core.cli import main
 
 FIELDS = ['force', 'pressure', 'length', 'contraction', 'phi', 'curvature_radius',
           'fibre_length', 'fibre_tension', 'max_radius', 'max_strain', 'fibre_strain',
-          'volume', 'status']
+          'volume', 'status', 'branch']
 
 
 def run_json(capsys, *argv):
@@ -25,6 +25,18 @@ def test_force_json_has_the_record_fields_and_the_core_values(capsys, prototype)
     assert list(out) == FIELDS
     expected = solve_force(prototype, 3e5, 0.095)
     assert out['force'] == expected.force and out['status'] == 'ok'
+
+
+def test_a_stretched_muscle_pulls_at_0_pa_on_the_straight_branch(capsys):
+    out = run_json(capsys, 'force', '--pressure', '0', '--length', '0.101', '--json')
+    assert out['force'] == pytest.approx(1680.0, rel=1e-12) and out['status'] == 'ok'
+    assert out['branch'] == 'straight' and out['phi'] == 0.0
+    assert out['curvature_radius'] is None           # infinite: JSON has no such number
+    assert main(['force', '--pressure', '0', '--length', '0.101']) == 0
+    text = capsys.readouterr().out
+    assert re.search(r'force\s+1680 N', text) and 'branch  straight' in text
+    out = run_json(capsys, 'force', '--pressure', '3e5', '--length', '0.095', '--json')
+    assert out['branch'] == 'bulged'
 
 
 def test_pressure_and_length_commands(capsys, prototype):

@@ -183,3 +183,92 @@ def test_reachable_region_refuses_an_angle_outside_the_range(joint):
     for angle in (math.nan, math.inf, 0.6, 10 ** 400):
         with pytest.raises(ValueError, match='expected one in'):
             reachable_region(joint, angle)
+
+
+# -- the passive pull of a stretched muscle -------------------------------------------
+
+def passive(muscle, length):
+    """N Ef Af (l / l0 - 1) [N]: a stretched muscle's pull at 0 Pa, its straight tube's."""
+    return muscle.fibre_count * muscle.fibre_stiffness * (
+        length - muscle.initial_length) / muscle.initial_length
+
+
+@pytest.mark.parametrize('angle', [-RANGE, RANGE])
+def test_at_the_range_ends_the_stretched_muscle_pulls_at_0_pa(joint, prototype, angle):
+    # 0.5 % stretch: 840 N through the fibres, 16 N m on the 20 mm pulley, and the
+    # stiffness of the fibres r^2 N Ef Af / l0
+    state = joint_forward(joint, angle, 0.0, 0.0)
+    l1, l2 = joint.lengths(angle)
+    stretched = max(l1, l2)
+    assert stretched > prototype.initial_length
+    assert state.status is Status.OK
+    assert state.torque == pytest.approx(
+        -math.copysign(0.02 * passive(prototype, stretched), angle), rel=1e-12)
+    assert state.stiffness == pytest.approx(
+        0.02 ** 2 * prototype.fibre_count * prototype.fibre_stiffness / 0.1, rel=1e-12)
+
+
+def test_the_passive_pull_takes_over_past_the_rest_length(joint):
+    # the flexor reaches l0 at -0.5 rad (l = 0.09 + 0.02 * 0.5): slack before, taut after
+    assert joint_forward(joint, -0.49, 0.0, 0.0).torque == 0.0
+    assert joint_forward(joint, -0.51, 0.0, 0.0).torque > 3.0
+
+
+def test_least_co_contraction_where_the_flexor_pulls_passively(joint, prototype):
+    # at -30 degrees the flexor alone gives 15.86 N m at 0 Pa: 15 N m needs the extensor
+    # to pull against it, 16 N m the flexor a little pressure
+    l1, l2 = joint.lengths(-RANGE)
+    for torque in (15.0, 0.0, -5.0):
+        state = least_co_contraction(joint, -RANGE, torque)
+        assert state.status.pulls and state.torque == pytest.approx(torque, abs=1e-9)
+        assert state.flexor_pressure == 0.0 and state.extensor_pressure > 0.0
+        assert state.flexor.force == pytest.approx(passive(prototype, l1), rel=1e-12)
+    more = least_co_contraction(joint, -RANGE, 16.0)
+    assert more.status.pulls and more.torque == pytest.approx(16.0, rel=1e-12)
+    assert more.extensor_pressure == 0.0 and more.flexor_pressure > 0.0
+
+
+def test_least_co_contraction_at_zero_torque_holds_the_stronger_muscle(joint):
+    # at 0.1 rad the extensor is the longer muscle: at 1 bar it pulls more than the
+    # flexor, so at zero torque it holds the preload and the flexor is raised to match
+    for angle, held in ((0.1, 'extensor'), (-0.1, 'flexor')):
+        state = least_co_contraction(joint, angle, 0.0, 1 * BAR)
+        raised = 'flexor' if held == 'extensor' else 'extensor'
+        assert state.status.pulls and state.torque == pytest.approx(0.0, abs=1e-9)
+        assert getattr(state, f'{held}_pressure') == 1 * BAR
+        assert getattr(state, f'{raised}_pressure') > 1 * BAR
+
+
+def test_inverse_round_trips_with_a_stretched_muscle_on_its_straight_tube(joint, prototype):
+    angle = -RANGE
+    for p1 in (0.0, 5000.0, 0.9 * prototype.inflation_pressure):
+        for p2 in (1 * BAR, 2.5 * BAR):
+            target = joint_forward(joint, angle, p1, p2)
+            assert target.flexor.phi == 0.0 and target.status.pulls
+            state = joint_inverse(joint, angle, target.torque, target.stiffness)
+            assert state.status.pulls, (p1, p2, state.status)
+            back = joint_forward(joint, angle, state.flexor_pressure, state.extensor_pressure)
+            assert back.torque == pytest.approx(target.torque, rel=1e-9, abs=1e-9)
+            assert back.stiffness == pytest.approx(target.stiffness, rel=1e-9)
+
+
+def test_nearest_reachable_targets_are_finite_and_reached(joint):
+    # targets far outside the region, at angles over the range and a hair off them: the
+    # nearest reachable target is a state the inverse then reaches
+    angles = [float(a) + k * 1e-13 for a in np.linspace(-RANGE, RANGE, 9)
+              for k in (-3, 0, 3)]
+    targets = [(1e4, 50.0), (-1e4, 50.0), (1e4, 1e5), (0.0, 1e5), (15.0, 700.0),
+               (3.0, 1.0), (-1e4, 0.0)]
+    unreachable = 0
+    for angle in (min(max(a, -RANGE), RANGE) for a in angles):
+        for torque, stiffness_target in targets:
+            state = joint_inverse(joint, angle, torque, stiffness_target)
+            if state.status is not Status.UNREACHABLE:
+                continue
+            unreachable += 1
+            assert math.isfinite(state.reachable_torque), (angle, torque, stiffness_target)
+            assert math.isfinite(state.reachable_stiffness), (angle, torque, stiffness_target)
+            nearest = joint_inverse(joint, angle, state.reachable_torque,
+                                    state.reachable_stiffness)
+            assert nearest.status.pulls, (angle, torque, stiffness_target, nearest.status)
+    assert unreachable > 100
