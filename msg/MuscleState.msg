@@ -20,11 +20,14 @@ float64 contraction         # (l0 - l) / l0 [1]
 float64 force               # pulling force F [N]
 float64 fibre_tension       # tension T in each fibre [N]
 float64 fibre_length        # fibre length lf [m]
-float64 phi                 # half-angle of the wall's arc [rad]
-float64 curvature_radius    # radius R of the wall's arc [m]
+float64 phi                 # half-angle of the wall's arc [rad]; 0: the straight tube
+float64 curvature_radius    # radius R of the wall's arc [m]; inf: the straight tube
 float64 max_radius          # radius of the widest section [m]
 float64 max_strain          # hoop strain of the rubber there [1] (4.5 = 450 %)
 float64 fibre_strain        # strain of the fibres T / (Ef Af) [1] (0.02 = 2 %)
 float64 volume              # the chamber's volume [m^3]
 uint8 status                # one of the codes above
 string status_label         # its name: ok, slack, no_pull, ...
+string branch               # straight (phi = 0: stretched, below the bulging pressure,
+                            # the fibres pull through the straight wall), bulged, or
+                            # empty where no equilibrium holds

@@ -87,6 +87,7 @@ def state_message(record: Equilibrium, stamp: Time, frame_id: str = '') -> Muscl
     status = Status(int(record.status))
     message.status = int(status)
     message.status_label = status.label
+    message.branch = record.branch
     return message
 
 

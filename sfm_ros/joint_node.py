@@ -27,6 +27,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from sfm_core import PARAMETER_SPECS, Status
+from sfm_core.results import input_error
 from sfm_core.joint import (JOINT_FIELDS, JOINT_SPECS, JOINT_TYPES, MUSCLES, JointParameters,
                             joint_forward, joint_inverse, least_co_contraction, load_joint)
 from sfm_muscle.msg import JointTarget
@@ -167,20 +168,37 @@ class JointNode(ModelNode):
                       f'pressures {state.flexor_pressure:g}, {state.extensor_pressure:g} Pa)')
 
     def _on_target(self, message: JointTarget) -> None:
+        target = f'target ({message.torque} N m, {message.stiffness} N m/rad)'
+        # the commands are computed at the latest angle: never from a stale one
+        timeout = self._settings['input_timeout']
+        if self.stale_input({'angle': self._times.get('angle')}, timeout):
+            self.withhold(f'{target}: no pressure commands, the angle of '
+                          f'{self._settings["joint_name"]!r} on joint_states is stale '
+                          f'(older than {timeout} s)')
+            return
         state, error = self._solve(math.nan, message.torque, message.stiffness)
         if error:
-            self.warn(f'target ({message.torque} N m, {message.stiffness} N m/rad): {error}')
+            self.warn(f'{target}: {error}')
             return
         stamp = self.stamp_or(message.header.stamp, self.get_clock().now())
         for muscle, pressure in zip(MUSCLES, (state.flexor_pressure, state.extensor_pressure)):
             self._command_pubs[muscle].publish(conversions.pressure_message(
                 pressure, self._settings['pressure_reference'],
                 self._settings['ambient_pressure'], stamp))
+        self.sent()
 
     # -- services ----------------------------------------------------------------------
 
     def _solve(self, angle: float, torque: float, stiffness: float):
-        """The inverse behind the service and the stream: ``(JointState, error)``."""
+        """The inverse behind the service and the stream: ``(JointState, error)``.
+
+        An input it refuses gives no state and an error that names it.
+        """
+        error = input_error('torque', torque) or (
+            None if math.isnan(stiffness) else input_error('stiffness', stiffness))
+        if error:
+            return None, f'target {error} (NaN: the least co-contraction)' if (
+                error.startswith('stiffness')) else f'target {error}'
         if not math.isfinite(angle):
             if self._angle is None:
                 return None, 'no angle given and none measured yet on joint_states'

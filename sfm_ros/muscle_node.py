@@ -160,6 +160,12 @@ class MuscleNode(ModelNode):
             self._state_pub.publish(conversions.state_message(record, stamp))
 
     def _on_force_target(self, message: Float64) -> None:
+        # the command is computed at the latest length: never from a stale one
+        timeout = self._setting('input_timeout')
+        if self.stale_input({'length': self._length_time}, timeout):
+            self.withhold(f'force_target {message.data} N: no pressure_command, the length '
+                          f'is stale (older than {timeout} s)')
+            return
         record, error = self._solve_inverse(message.data, math.nan)
         if error:
             self.warn(f'force_target {message.data} N: {error}')
@@ -167,17 +173,20 @@ class MuscleNode(ModelNode):
         self._command_pub.publish(conversions.pressure_message(
             record.pressure, self._setting('pressure_reference'),
             self._setting('ambient_pressure'), self.get_clock().now().to_msg()))
+        self.sent()
 
     # -- services ----------------------------------------------------------------------
 
     def _solve_inverse(self, force: float, length: float):
-        """The inverse solve behind the service and the stream: ``(record, error)``."""
+        """The inverse solve behind the service and the stream: ``(record, error)``.
+
+        A refused input gives an INVALID_INPUT record and an error that names it.
+        """
         length = conversions.requested_length(length, self._length)
-        if length.error:
-            return None, length.error
-        error = input_error('force', force)
+        error = length.error or input_error('force', force)
         if error:
-            return None, f'target {error}'
+            target = '' if length.error else 'target '
+            return conversions.invalid_record(math.nan, length.value), f'{target}{error}'
         record = solve_pressure(self._muscle, force, length.value,
                                 self._setting('max_pressure'))
         if not record.status.has_equilibrium or record.status is Status.FIBRE_LIMIT:
@@ -189,8 +198,7 @@ class MuscleNode(ModelNode):
         response.success = error is None
         response.pressure = record.pressure if error is None else math.nan
         response.message = error or record.status.label
-        if record is not None:
-            response.state = conversions.state_message(record, self.now())
+        response.state = conversions.state_message(record, self.now())
         return response
 
     def _predict_force(self, request, response):
@@ -199,6 +207,8 @@ class MuscleNode(ModelNode):
         error = pressure.error or length.error
         if error:
             response.success, response.message, response.force = False, error, math.nan
+            response.state = conversions.state_message(conversions.invalid_record(
+                pressure.value, length.value), self.now())
             return response
         record = solve_force(self._muscle, pressure.value, length.value)
         force = conversions.published_force(record)

@@ -60,7 +60,8 @@ INPUT_SETTINGS = (
             "definition; gauge = reading - ambient_pressure) or 'gauge'"),
     Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
     Setting('input_timeout', 1.0,
-            'age [s] after which an input counts as stale in the diagnostics', 1e-3, 3600.0),
+            'age [s] after which an input counts as stale: the diagnostics say so, and no '
+            'command is computed from it until a fresh one arrives', 1e-3, 3600.0),
 )
 
 
@@ -94,6 +95,7 @@ class ModelNode(Node):
     def __init__(self, node_name: str, settings, **kwargs):
         super().__init__(node_name, **kwargs)
         self._fault = None         # why the last callback failed, until one succeeds
+        self._withheld = None      # why the last command was not sent, until one is
         for setting in settings:
             self.declare_parameter(setting.name, setting.default, descriptor(
                 setting.description, setting.minimum, setting.maximum))
@@ -133,7 +135,8 @@ class ModelNode(Node):
 
     def _publish_diagnostics(self) -> None:
         level, message = ((DiagnosticStatus.ERROR, self._fault) if self._fault is not None
-                          else self._diagnosis())
+                          else (DiagnosticStatus.ERROR, self._withheld)
+                          if self._withheld is not None else self._diagnosis())
         status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
                                   message=message, hardware_id='sfm_muscle')
         status.values = [KeyValue(key=k, value=str(v)) for k, v in self._diagnostic_values()]
@@ -146,11 +149,32 @@ class ModelNode(Node):
 
         None where every input is fresh.
         """
+        name = self.stale_input(times, timeout)
+        return None if name is None else (
+            DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)')
+
+    def stale_input(self, times, timeout: float):
+        """The first name of ``times`` ({input: Time or None}) older than ``timeout`` [s].
+
+        None where every input given a time is fresh.
+        """
         now = self.get_clock().now()
         for name, time in times.items():
-            if (now - time).nanoseconds * 1e-9 > timeout:
-                return DiagnosticStatus.WARN, f'{name} is stale (older than {timeout} s)'
+            if time is not None and (now - time).nanoseconds * 1e-9 > timeout:
+                return name
         return None
+
+    def withhold(self, why: str) -> None:
+        """No command sent, for ``why``: a throttled warning, and ERROR in the diagnostics.
+
+        Until :meth:`sent` says a command went out again.
+        """
+        self._withheld = why
+        self.warn(why)
+
+    def sent(self) -> None:
+        """A command went out: what :meth:`withhold` said no longer holds."""
+        self._withheld = None
 
     @staticmethod
     def stamp_or(stamp, arrival):

@@ -86,13 +86,14 @@ class JointInputs:
         self.probe.wait_for(arrived, f'torque {expected.torque} N m',
                             again=lambda: self.publish(angle, p1, p2))
 
-    def diagnosis(self, level, fragment=''):
+    def diagnosis(self, level, fragment='', again=None):
         """Wait for a diagnostic of the node at ``level`` whose message has ``fragment``."""
         def seen():
             return any(s.level == level and s.name.startswith(self.namespace)
                        and fragment in s.message for a in self.diagnostics[-1:]
                        for s in a.status)
-        self.probe.wait_for(seen, f'a diagnostic at level {level!r} saying {fragment!r}')
+        self.probe.wait_for(seen, f'a diagnostic at level {level!r} saying {fragment!r}',
+                            again=again)
 
 
 def test_torque_and_stiffness_are_the_cores(joint_node, probe, joint):
@@ -147,8 +148,12 @@ def test_a_target_gives_the_cores_two_pressure_commands(joint_node, probe, joint
             return all(c and c[-1].fluid_pressure == w and c[-1].header.stamp.sec
                        == target.header.stamp.sec for c, w in zip(inputs.commands, wanted))
 
-        probe.wait_for(arrived, f'the commands {wanted}',
-                       again=lambda: inputs.target.publish(target))
+        def stream():
+            # joint_states streams beside the targets: a command needs a fresh angle
+            inputs.publish(0.1, 2 * BAR, BAR)
+            inputs.target.publish(target)
+
+        probe.wait_for(arrived, f'the commands {wanted}', again=stream)
 
 
 def test_an_unreachable_target_sends_no_command(joint_node, probe, joint):
@@ -183,7 +188,8 @@ def test_the_service_answers_as_the_core(joint_node, probe, joint):
     (0.1, 500.0, 20.0, 'unreachable', 'nearest reachable'),
     (0.1, 1.0, 1e6, 'unreachable', 'nearest reachable'),
     (2.0, 1.0, 20.0, 'invalid_input', 'outside'),
-    (0.1, math.inf, 20.0, 'invalid_input', 'invalid'),
+    (0.1, math.inf, 20.0, 'invalid_input', 'torque = inf N m'),
+    (0.1, 1.0, -math.inf, 'invalid_input', 'stiffness = -inf N m/rad'),
 ])
 def test_the_service_refuses_with_the_nearest_reachable_target(
         joint_node, probe, joint, angle, torque, stiffness, status, fragment):
@@ -292,3 +298,34 @@ def test_a_pressure_reference_it_does_not_know_is_refused_at_start(ros_context):
     output, _ = node.process.communicate(timeout=30)
     assert node.process.returncode == 2, output
     assert '[FATAL]' in output and "pressure_reference = 'absolut'" in output, output
+
+
+def test_no_command_from_a_stale_angle(ros_context, probe, joint):
+    # joint_states that no longer list the joint leave its angle to go stale: the
+    # targets then send no commands (ERROR in the diagnostics) until it comes again
+    node = start('/stale_elbow', '-p', 'joint_name:=elbow', '-p', 'input_timeout:=0.3')
+    try:
+        inputs = JointInputs(probe, namespace='/stale_elbow')
+        target = JointTarget(torque=2.0, stiffness=math.nan)
+
+        def fresh():
+            inputs.publish(0.1, 2 * BAR, BAR)
+            inputs.target.publish(target)
+
+        probe.wait_for(lambda: inputs.commands[0], 'a pressure command', again=fresh)
+
+        def other_joints():
+            inputs.joint_states.publish(JointState(name=['knee'], position=[0.4]))
+            inputs.target.publish(target)
+
+        inputs.diagnosis(DiagnosticStatus.ERROR, 'is stale', again=other_joints)
+        count = len(inputs.commands[0])
+        other_joints()
+        probe.settle()
+        assert len(inputs.commands[0]) == count
+        probe.wait_for(lambda: len(inputs.commands[0]) > count, 'a command again',
+                       again=fresh)
+        assert node.alive()
+    finally:
+        code, output = node.stop()
+    assert code == 0, output

@@ -129,16 +129,50 @@ def test_inverse_service_refuses_with_a_reason(muscle_node, probe, force, length
     assert muscle_node.alive()
 
 
+@pytest.mark.parametrize('service, request_, status, fragment', [
+    (InversePressure, InversePressure.Request(force=math.nan, length=0.095),
+     MuscleState.INVALID_INPUT, 'force = nan N'),
+    (InversePressure, InversePressure.Request(force=-1.0, length=0.095),
+     MuscleState.INVALID_INPUT, 'force = -1.0 N'),
+    (InversePressure, InversePressure.Request(force=100.0, length=-0.2),
+     MuscleState.INVALID_INPUT, 'length = -0.2 m'),
+    (InversePressure, InversePressure.Request(force=1e6, length=0.095),
+     MuscleState.UNREACHABLE, 'unreachable'),
+    (PredictForce, PredictForce.Request(pressure=math.nan, length=0.095),
+     MuscleState.INVALID_INPUT, 'pressure nan Pa'),
+    (PredictForce, PredictForce.Request(pressure=-5e3, length=0.095),
+     MuscleState.INVALID_INPUT, 'pressure gauge pressure -5000 Pa'),
+    (PredictForce, PredictForce.Request(pressure=2e5, length=-0.1),
+     MuscleState.INVALID_INPUT, 'length = -0.1 m'),
+])
+def test_a_failed_answer_carries_its_true_status(muscle_node, probe, service, request_,
+                                                 status, fragment):
+    # the state of a refused answer is what /muscle/state would say for those inputs
+    name = 'inverse_pressure' if service is InversePressure else 'predict_force'
+    response = probe.call(service, f'{NS}/{name}', request_)
+    assert not response.success and fragment in response.message, response.message
+    assert response.state.status == status
+    assert response.state.status_label == Status(status).label
+    assert math.isnan(response.state.force)
+
+
 def test_feed_forward_stream(muscle_node, probe, muscle):
-    Inputs(probe).send(2e5, 0.095)
+    inputs = Inputs(probe)
+    inputs.send(2e5, 0.095)
     targets = probe.connected(
         probe.create_publisher(Float64, f'{NS}/force_target', RELIABLE),
         'the node to subscribe to force_target')
     commands = probe.collect(FluidPressure, f'{NS}/pressure_command')
+
+    def stream(target):
+        # a length sensor streams beside the targets: a command needs a fresh length
+        inputs.length.publish(Float64(data=0.095))
+        targets.publish(Float64(data=target))
+
     for target in (50.0, 150.0, 1200.0):
         count = len(commands)
         probe.wait_for(lambda: len(commands) > count, 'a pressure command',
-                       again=lambda: targets.publish(Float64(data=target)))
+                       again=lambda: stream(target))
         gauge = commands[-1].fluid_pressure - AMBIENT     # same reference as the input
         assert solve_force(muscle, gauge, 0.095).force == pytest.approx(target, rel=1e-9)
     count = len(commands)
@@ -272,3 +306,45 @@ def test_state_is_stamped_with_the_newest_input(muscle_node, probe):
     state = inputs.send_length(0.094)
     stamped = state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
     assert before - 10**9 <= stamped <= probe.get_clock().now().nanoseconds
+
+
+def test_no_command_from_a_stale_length(probe, ros_context, muscle):
+    # once the length is older than input_timeout, a force target sends no command and
+    # the diagnostics say ERROR; a fresh length brings the commands back
+    node = NodeProcess('/stale', '-p', 'input_timeout:=0.3')
+    try:
+        inputs = Inputs(probe, namespace='/stale')
+        targets = probe.connected(
+            probe.create_publisher(Float64, '/stale/force_target', RELIABLE),
+            'the node to subscribe to force_target')
+        commands = probe.collect(FluidPressure, '/stale/pressure_command')
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+
+        def fresh_target():
+            inputs.length.publish(Float64(data=0.095))
+            targets.publish(Float64(data=150.0))
+
+        inputs.send(2e5, 0.095)
+        probe.wait_for(lambda: commands, 'a pressure command', again=fresh_target)
+
+        def said(level, fragment):
+            return lambda: any(s.level == level and s.name.startswith('/stale')
+                               and fragment in s.message
+                               for a in diagnostics[-1:] for s in a.status)
+
+        # targets alone, the length no longer streaming
+        probe.wait_for(said(DiagnosticStatus.ERROR, 'length is stale'),
+                       'an ERROR saying the length is stale',
+                       again=lambda: targets.publish(Float64(data=150.0)))
+        count = len(commands)
+        targets.publish(Float64(data=150.0))
+        probe.settle()
+        assert len(commands) == count
+        probe.wait_for(lambda: len(commands) > count, 'a command from a fresh length',
+                       again=fresh_target)
+        probe.wait_for(lambda: not said(DiagnosticStatus.ERROR, '')(),
+                       'the ERROR to clear', again=fresh_target)
+        assert node.alive()
+    finally:
+        code, output = node.stop()
+    assert code == 0, output
