@@ -205,7 +205,12 @@ def run(node_class: Callable[[], Node], node_name: str, schema: startup.Schema,
         rclpy.init(args=argv)
     except (startup.StartupError, RuntimeError) as error:   # rcl's own refusals too
         logger.fatal(f'cannot start: {error}')
+        # a stop signal that came meanwhile is moot: it would end the FATAL exit in a
+        # traceback; ignored while it is let through, then the handlers are as they were
+        handlers = {number: signal.signal(number, signal.SIG_IGN) for number in _STOP_SIGNALS}
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+        for number, handler in handlers.items():
+            signal.signal(number, handler)
         return 2
     node, executor, code = None, None, 0
     try:

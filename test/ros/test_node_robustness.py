@@ -3,6 +3,7 @@
 import math
 import signal
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,7 @@ from std_msgs.msg import Float64
 from sfm_core import load_parameters, solve_force
 from sfm_muscle.srv import InversePressure, PredictForce
 
-from rostest_support import AMBIENT, CONFIG, NS, RELIABLE, Inputs, NodeProcess
+from rostest_support import AMBIENT, CONFIG, EXECUTABLE, NS, RELIABLE, Inputs, NodeProcess
 
 HOSTILE = [math.nan, math.inf, -math.inf, 0.0, 5e-324, 2.2e-308, 1e30, 1e308, -1e30]
 HOSTILE_LENGTHS = [1e-300, 1e300, 0.0, 5e-324, math.nan, math.inf, -math.inf, -0.1]
@@ -104,6 +105,22 @@ def test_a_signal_as_soon_as_it_is_up_ends_it_cleanly(probe, ros_context, number
     probe.wait_for(lambda: probe.count_publishers('/early/force') > 0, 'the node to come up')
     code, output = node.stop(number)
     assert code == 0 and 'Traceback' not in output, output
+
+
+@pytest.mark.parametrize('executable', ['muscle_node', 'joint_node'])
+def test_a_signal_at_any_instant_of_start_up_ends_it_cleanly(ros_context, executable):
+    # the instant is what is tested: from 3 ms after exec (Python importing its site
+    # packages, where a KeyboardInterrupt used to end it with a traceback) to when the
+    # node is up. The installed executable's first line has env block the signals; only
+    # the first millisecond or so, while env itself loads, is before that
+    command = [str(EXECUTABLE.with_name(executable))]
+    params = CONFIG.with_name('joint.yaml') if executable == 'joint_node' else CONFIG
+    for index, delay in enumerate(0.003 * 1.3 ** k for k in range(16)):
+        node = NodeProcess(f'/starting{index}', params_file=params, command=command)
+        time.sleep(delay)
+        code, output = node.stop(signal.SIGINT if index % 2 else signal.SIGTERM)
+        assert code == 0, (delay, output)
+        assert 'Traceback' not in output and 'Fatal' not in output, (delay, output)
 
 
 @pytest.mark.parametrize('signals', [
