@@ -70,7 +70,9 @@ def test_cmake_configures_builds_and_installs(tmp_path):
     # the node runs with the interpreter it was built for, whatever comes first on PATH
     for name in ('executable', 'joint executable'):
         executable = installed_files(prefix)[name]
-        assert executable.read_text().splitlines()[0] == f'#!{sys.executable}'
+        # the interpreter it was built for, started with the stop signals blocked
+        assert executable.read_text().splitlines()[0] == (
+            f'#!/usr/bin/env -S --block-signal=INT,TERM {sys.executable}')
 
 
 def test_message_status_codes_are_the_cores():

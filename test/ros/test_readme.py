@@ -51,4 +51,6 @@ def test_the_colcon_route_builds_and_sources_the_workspace(tmp_path):
     module, prototype = values['core'].split()
     assert module.startswith(str(prefix)) and prototype.startswith(str(prefix))
     executable = prefix / 'lib' / 'sfm_muscle' / 'muscle_node'
-    assert executable.read_text().splitlines()[0] == f'#!{VENV}/bin/python'
+    # the interpreter it was built for, started with the stop signals blocked
+    assert executable.read_text().splitlines()[0] == (
+        f'#!/usr/bin/env -S --block-signal=INT,TERM {VENV}/bin/python')
