@@ -31,8 +31,8 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 
 from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
-from .params import (PARAMETER_SPECS, MuscleParameters, ParameterSpec, check_file_types,
-                     check_value, read_parameter_section, spec_types)
+from .parameter_file import JOINT_NODE_SETTINGS, FileSchema, load_file
+from .params import PARAMETER_SPECS, MuscleParameters, ParameterSpec, check_value, spec_types
 from .results import Equilibrium, Status, as_float, scalar_floats
 from .kernel import slack_angle
 from .solve import equilibrium_at, solve_force, solve_pressure, stiffness
@@ -157,12 +157,31 @@ class JointParameters:
                 self.extensor_length + self.pulley_radius * angle)
 
 
+def joint_from_flat(values: Mapping[str, Any]) -> JointParameters:
+    """The joint from ROS parameter names (``pulley_radius``, ``flexor.fibre_area`` ...).
+
+    Raises
+    ------
+    ValueError
+        For an invalid value or set, as :class:`JointParameters` says.
+    """
+    nested: dict[str, Any] = {name: values[name] for name in JOINT_FIELDS}
+    for muscle in MUSCLES:
+        nested[muscle] = {spec.name: values[f'{muscle}.{spec.name}']
+                          for spec in PARAMETER_SPECS}
+    return JointParameters.from_mapping(nested)
+
+
+#: The joint node's file (``/**/joint_node: ros__parameters:``): config/joint.yaml.
+JOINT_FILE = FileSchema('joint_node', JOINT_TYPES, JOINT_NODE_SETTINGS, joint_from_flat)
+
+
 def load_joint(path: str | Path | None = None) -> JointParameters:
     """A joint from a ROS 2 parameter file (``/**/joint_node: ros__parameters:``).
 
     The muscles are the nested mappings ``flexor`` and ``extensor``, with the names of
     the muscle schema; the prototype joint (``config/joint.yaml``) when ``path`` is
-    omitted.
+    omitted. Judged by the joint node's own rule (:mod:`sfm_core.parameter_file`).
 
     Raises
     ------
@@ -173,13 +192,7 @@ def load_joint(path: str | Path | None = None) -> JointParameters:
     if path is None:
         from .params import prototype_file
         path = prototype_file().with_name('joint.yaml')
-    values = read_parameter_section(path, 'joint_node')
-    try:
-        # typed as rcl types them, so that a file loaded here starts the node too
-        check_file_types(values, JOINT_TYPES)
-        return JointParameters.from_mapping(values)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f'{path}: {error}') from None
+    return load_file(path, JOINT_FILE)
 
 
 class JointState(NamedTuple):

@@ -357,10 +357,10 @@ def check_file_types(values: Mapping[str, Any], types: Mapping[str, type]) -> No
 def load_parameters(path: str | Path | None = None) -> MuscleParameters:
     """Load parameters from a ROS 2 parameter file (``/**/muscle_node: ros__parameters:``).
 
-    A plain mapping of the schema's names is accepted too. Keys that are not model
-    parameters (the node's own settings, such as ``pressure_reference``) are ignored.
-    The values are typed as rcl types them (:func:`file_type_error`), so that a file
-    loaded here starts the node too.
+    Judged by the muscle node's own rule (:mod:`sfm_core.parameter_file`): a file loaded
+    here starts the node too, and one the node refuses is refused here with the same
+    message. Its node settings (``pressure_reference``, ``input_timeout``, ...) are
+    checked and left to the node.
 
     Parameters
     ----------
@@ -370,16 +370,12 @@ def load_parameters(path: str | Path | None = None) -> MuscleParameters:
     Raises
     ------
     ValueError
-        If the file cannot be read or parsed, or holds invalid parameters.
+        (:class:`~sfm_core.parameter_file.ParameterFileError`) If the file cannot be read
+        or parsed, lacks or misnames a parameter, or holds an invalid value: the message
+        names the file, the key and the problem.
     """
-    path = Path(path) if path is not None else prototype_file()
-    values = read_parameter_section(path)
-    model_values = {key: value for key, value in values.items() if key in SPECS_BY_NAME}
-    try:
-        check_file_types(model_values, spec_types(PARAMETER_SPECS))
-        return MuscleParameters.from_mapping(model_values)
-    except ValueError as error:
-        raise ValueError(f'{path}: {error}') from None
+    from .parameter_file import MUSCLE_FILE, load_file
+    return load_file(prototype_file() if path is None else path, MUSCLE_FILE)
 
 
 def parse_value(text: str) -> Any:

@@ -10,7 +10,7 @@ reference as the input.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, NamedTuple
+from typing import NamedTuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -19,17 +19,6 @@ from sensor_msgs.msg import FluidPressure
 from sfm_core import Equilibrium, Status
 from sfm_core.results import input_error
 from sfm_muscle.msg import MuscleState
-
-#: The accepted values of the node's ``pressure_reference`` parameter.
-PRESSURE_REFERENCES = ('absolute', 'gauge')
-
-
-def check_settings(settings: Mapping[str, Any]) -> None:
-    """Raise ValueError, with the reason, for a ``pressure_reference`` not accepted."""
-    reference = settings.get('pressure_reference')
-    if reference is not None and reference not in PRESSURE_REFERENCES:
-        raise ValueError(f"pressure_reference = {reference!r}: expected one of "
-                         f"{', '.join(PRESSURE_REFERENCES)}")
 
 
 class Reading(NamedTuple):

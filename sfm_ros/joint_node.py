@@ -27,46 +27,20 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from sfm_core import PARAMETER_SPECS, Status
+from sfm_core.joint import (JOINT_FILE, JOINT_SPECS, MUSCLES, JointParameters,
+                            joint_forward, joint_from_flat, joint_inverse,
+                            least_co_contraction, load_joint)
+from sfm_core.parameter_file import JOINT_NODE_SETTINGS, check_settings
 from sfm_core.results import input_error
-from sfm_core.joint import (JOINT_FIELDS, JOINT_SPECS, JOINT_TYPES, MUSCLES, JointParameters,
-                            joint_forward, joint_inverse, least_co_contraction, load_joint)
 from sfm_muscle.msg import JointTarget
 from sfm_muscle.srv import JointPressures
 
-from . import conversions, startup
+from . import conversions
 from .conversions import Reading
-from .node_support import (INPUT_SETTINGS, OUTPUT_QOS, SENSOR_QOS, ModelNode, Setting, run,
-                           spec_descriptor)
+from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, run, spec_descriptor
 
-NODE_NAME = 'joint_node'
-
-NODE_SETTINGS = (
-    Setting('joint_name', 'joint', "the joint's name in joint_states"),
-    *INPUT_SETTINGS,
-)
-
-
-def joint_from_flat(values) -> JointParameters:
-    """The joint from ROS parameter names (``pulley_radius``, ``flexor.fibre_area`` ...).
-
-    Raises
-    ------
-    ValueError
-        For an invalid value or set, as :class:`JointParameters` says.
-    """
-    nested = {name: values[name] for name in JOINT_FIELDS}
-    for muscle in MUSCLES:
-        nested[muscle] = {spec.name: values[f'{muscle}.{spec.name}']
-                          for spec in PARAMETER_SPECS}
-    return JointParameters.from_mapping(nested)
-
-
-#: The start-up check's view of the parameters (sfm_ros.startup).
-SCHEMA = startup.Schema(
-    types={**JOINT_TYPES,
-           **{setting.name: type(setting.default) for setting in NODE_SETTINGS}},
-    required=list(JOINT_TYPES),        # every parameter of the joint and its muscles
-    build=joint_from_flat)
+NODE_NAME = JOINT_FILE.node_name
+NODE_SETTINGS = JOINT_NODE_SETTINGS
 
 
 class JointNode(ModelNode):
@@ -82,7 +56,7 @@ class JointNode(ModelNode):
                 self.declare_parameter(f'{muscle}.{spec.name}', prototype[muscle][spec.name],
                                        spec_descriptor(spec, f'{muscle}: '))
         self._apply_parameters(())
-        conversions.check_settings(self._settings)   # as the muscle node: refused at start
+        check_settings(self._settings, NODE_SETTINGS)   # as the muscle node: refused at start
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -114,10 +88,10 @@ class JointNode(ModelNode):
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the whole resulting parameter set is valid."""
-        values = {name: self.get_parameter(name).value for name in SCHEMA.required}
+        values = {name: self.get_parameter(name).value for name in JOINT_FILE.required}
         values.update({p.name: p.value for p in parameters})
         try:
-            conversions.check_settings(values)
+            check_settings(values, NODE_SETTINGS)
             joint_from_flat(values)
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
@@ -125,7 +99,7 @@ class JointNode(ModelNode):
 
     def _apply_parameters(self, parameters) -> None:
         self._joint = joint_from_flat(
-            {name: self.get_parameter(name).value for name in SCHEMA.required})
+            {name: self.get_parameter(name).value for name in JOINT_FILE.required})
         self._settings = {s.name: self.get_parameter(s.name).value for s in NODE_SETTINGS}
         if parameters:
             self.get_logger().info('parameters set: ' + ', '.join(
@@ -271,7 +245,7 @@ def _explain(joint: JointParameters, state) -> str:
 
 def main(args=None) -> int:
     """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
-    return run(JointNode, NODE_NAME, SCHEMA, args)
+    return run(JointNode, JOINT_FILE, args)
 
 
 if __name__ == '__main__':

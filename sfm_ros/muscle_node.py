@@ -24,33 +24,20 @@ from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from sfm_core import (DEFAULT_MAX_PRESSURE, PARAMETER_SPECS, MuscleParameters, Status,
-                      load_parameters, solve_force, solve_pressure)
-from sfm_core.params import SPECS_BY_NAME, spec_types
+from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, load_parameters, solve_force,
+                      solve_pressure)
+from sfm_core.parameter_file import MUSCLE_FILE, MUSCLE_NODE_SETTINGS, check_settings
+from sfm_core.params import SPECS_BY_NAME
 from sfm_core.results import input_error
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
-from . import conversions, startup
+from . import conversions
 from .conversions import Reading
-from .node_support import (INPUT_SETTINGS, OUTPUT_QOS, SENSOR_QOS, ModelNode, Setting, run,
-                           spec_descriptor)
+from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, run, spec_descriptor
 
-NODE_NAME = 'muscle_node'
-
-NODE_SETTINGS = (
-    *INPUT_SETTINGS,
-    Setting('max_pressure', DEFAULT_MAX_PRESSURE,
-            'highest gauge pressure [Pa] the inverse solves may ask for', 1.0, 1e8),
-)
-
-
-#: The start-up check's view of the parameters (sfm_ros.startup).
-SCHEMA = startup.Schema(
-    types={**spec_types(PARAMETER_SPECS),
-           **{setting.name: type(setting.default) for setting in NODE_SETTINGS}},
-    required=[spec.name for spec in PARAMETER_SPECS],
-    build=lambda values: MuscleParameters(**{s.name: values[s.name] for s in PARAMETER_SPECS}))
+NODE_NAME = MUSCLE_FILE.node_name
+NODE_SETTINGS = MUSCLE_NODE_SETTINGS
 
 
 class MuscleNode(ModelNode):
@@ -64,7 +51,7 @@ class MuscleNode(ModelNode):
                                    spec_descriptor(spec))
         self._muscle = self._muscle_from_parameters()
         self._read_settings()
-        conversions.check_settings(self._settings)
+        check_settings(self._settings, NODE_SETTINGS)    # refused at start, with the reason
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -109,7 +96,7 @@ class MuscleNode(ModelNode):
         changes = {p.name: p.value for p in parameters}
         model = {k: v for k, v in changes.items() if k in SPECS_BY_NAME}
         try:
-            conversions.check_settings(changes)
+            check_settings(changes, NODE_SETTINGS)
             if model:
                 self._muscle.replace(**model)
         except ValueError as error:
@@ -241,7 +228,7 @@ class MuscleNode(ModelNode):
 
 def main(args=None) -> int:
     """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
-    return run(MuscleNode, NODE_NAME, SCHEMA, args)
+    return run(MuscleNode, MUSCLE_FILE, args)
 
 
 if __name__ == '__main__':

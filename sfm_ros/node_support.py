@@ -1,7 +1,8 @@
 """What the package's nodes share: QoS, parameter descriptors, guarded callbacks, main().
 
 Each node is one class on :class:`ModelNode`; its module's ``main`` is :func:`run` with
-the node's class and its parameter :class:`~sfm_ros.startup.Schema`.
+the node's class and its parameter file's
+:class:`~sfm_core.parameter_file.FileSchema`.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import math
 import signal
 import sys
 import traceback
-from typing import Callable, NamedTuple
+from typing import Callable
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -22,6 +23,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from sfm_core.parameter_file import FileSchema
 from sfm_core.params import ParameterSpec
 
 from . import startup
@@ -41,28 +43,6 @@ _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 #: Seconds between two throttled warnings of the same kind.
 WARN_PERIOD = 5.0
-
-
-class Setting(NamedTuple):
-    """One of a node's own parameters (the model's come from sfm_core's schemas)."""
-
-    name: str
-    default: float | str
-    description: str
-    minimum: float | None = None
-    maximum: float | None = None
-
-
-#: The settings every node reads its pressures and judges its inputs by (ModelNode).
-INPUT_SETTINGS = (
-    Setting('pressure_reference', 'absolute',
-            "how pressure readings and commands are meant: 'absolute' (FluidPressure's "
-            "definition; gauge = reading - ambient_pressure) or 'gauge'"),
-    Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
-    Setting('input_timeout', 1.0,
-            'age [s] after which an input counts as stale: the diagnostics say so, and no '
-            'command is computed from it until a fresh one arrives', 1e-3, 3600.0),
-)
 
 
 def descriptor(description: str, minimum=None, maximum=None,
@@ -190,18 +170,17 @@ class ModelNode(Node):
         return self.get_clock().now().to_msg()
 
 
-def run(node_class: Callable[[], Node], node_name: str, schema: startup.Schema,
-        args=None) -> int:
+def run(node_class: Callable[[], Node], schema: FileSchema, args=None) -> int:
     """Run a node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
     argv = sys.argv if args is None else args
-    logger = rclpy.logging.get_logger(node_name)
+    logger = rclpy.logging.get_logger(schema.node_name)
     # SIGINT and SIGTERM wait until the node and its executor are made: a signal in
     # between shuts the context down under rclpy's constructors (an executor without
     # its fields, a traceback at exit). The executables block them before their first
     # import, so that no thread takes them; here for the rest, before rclpy.init.
     signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     try:
-        startup.check_arguments(argv, node_name, schema)
+        startup.check_arguments(argv, schema)
         rclpy.init(args=argv)
     except (startup.StartupError, RuntimeError) as error:   # rcl's own refusals too
         logger.fatal(f'cannot start: {error}')

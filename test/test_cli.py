@@ -97,7 +97,7 @@ def test_a_record_that_does_not_say_the_pull_is_printed_with_exit_code_3(
     (['force', '--pressure', '3e5', '--length', '0.1', '--set', 'fibre_count=1'],
      'fibre_count'),
     (['force', '--pressure', '3e5', '--length', '0.1', '--params', '/nonexistent.yaml'],
-     'cannot read'),
+     'parameter file /nonexistent.yaml does not exist'),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(capsys, argv, fragment):
     assert main(argv) == 2

@@ -78,9 +78,9 @@ def test_bad_files_are_refused_with_the_path(tmp_path):
     with pytest.raises(ValueError, match=f'{path}.*missing'):
         load_parameters(path)
     path.write_text(': : :')
-    with pytest.raises(ValueError, match='cannot read'):
+    with pytest.raises(ValueError, match='is not valid YAML at line 1'):
         load_parameters(path)
-    with pytest.raises(ValueError, match='cannot read'):
+    with pytest.raises(ValueError, match='absent.yaml does not exist'):
         load_parameters(tmp_path / 'absent.yaml')
 
 
@@ -128,3 +128,78 @@ def test_the_package_docstring_example_is_true():
     import sfm_core
     result = doctest.testmod(sfm_core)
     assert result.attempted > 0 and result.failed == 0
+
+
+# -- one rule for a parameter file: the library, sfm and the nodes' start-up ----------
+
+def _prototype_with(tmp_path, change):
+    """config/prototype.yaml with one line changed (``old -> new``) or added (``+line``)."""
+    text = prototype_file().read_text()
+    if change.startswith('+'):
+        text += f'    {change[1:]}\n'
+    else:
+        old, new = change.split(' -> ')
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / 'muscle.yaml'
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize('change, message', [
+    ('fibre_area: -> fibre_aera:',
+     "unknown parameter 'fibre_aera' (did you mean 'fibre_area'?)"),
+    ('+fibre_aera: 2.0e-07', "unknown parameter 'fibre_aera' (did you mean 'fibre_area'?)"),
+    ('+input_timeout: 1', 'input_timeout = 1 is an integer'),
+    ('+input_timout: 1.0', "unknown parameter 'input_timout' (did you mean 'input_timeout'?)"),
+    ("+pressure_reference: absolut", "pressure_reference = 'absolut': expected one of"),
+    ('+ambient_pressure: -1.0', 'ambient_pressure = -1.0: expected a value in [0, 1e+07]'),
+    ('fibre_count: 12 -> fibre_count: 1', 'fibre_count'),
+    ('/**/muscle_node: -> /**/joint_node:', 'no section for'),
+])
+def test_a_file_is_refused_alike_by_the_library_sfm_and_the_node(tmp_path, capsys, change,
+                                                                 message):
+    from sfm_core.cli import main
+    from sfm_core.parameter_file import MUSCLE_FILE
+    from sfm_ros.startup import StartupError, check_arguments
+    path = _prototype_with(tmp_path, change)
+    with pytest.raises(ValueError) as library:
+        load_parameters(path)
+    assert main(['force', '--pressure', '3e5', '--length', '0.095', '--params', str(path)]) == 2
+    command_line = capsys.readouterr().err.strip()
+    with pytest.raises(StartupError) as node:
+        check_arguments(['node', '--ros-args', '--params-file', str(path)], MUSCLE_FILE)
+    assert message in str(library.value)
+    assert str(library.value) == str(node.value)
+    assert command_line == f'sfm: error: {library.value}'
+
+
+@pytest.mark.parametrize('change', ['+input_timeout: 0.5', '+pressure_reference: gauge',
+                                    '+max_pressure: 5.0e+5', 'fibre_count: 12 -> fibre_count: 16'])
+def test_a_file_is_taken_alike_by_the_library_sfm_and_the_node(tmp_path, capsys, change):
+    from sfm_core.cli import main
+    from sfm_core.parameter_file import MUSCLE_FILE
+    from sfm_ros.startup import check_arguments
+    path = _prototype_with(tmp_path, change)
+    load_parameters(path)
+    assert main(['force', '--pressure', '3e5', '--length', '0.095', '--params', str(path)]) == 0
+    check_arguments(['node', '--ros-args', '--params-file', str(path)], MUSCLE_FILE)
+
+
+def test_a_joint_file_is_refused_alike_by_the_library_sfm_and_the_node(tmp_path, capsys):
+    from sfm_core.cli import main
+    from sfm_core.joint import JOINT_FILE
+    from sfm_ros.startup import StartupError, check_arguments
+    text = prototype_file().with_name('joint.yaml').read_text()
+    path = tmp_path / 'joint.yaml'
+    path.write_text(text.replace('      fibre_area:', '      fibre_aera:', 1))
+    with pytest.raises(ValueError) as library:
+        load_joint(path)
+    assert "unknown parameter 'flexor.fibre_aera' (did you mean 'flexor.fibre_area'?)" in str(
+        library.value)
+    assert main(['joint', 'forward', '--angle', '0', '--flexor-pressure', '1e5',
+                 '--extensor-pressure', '1e5', '--params', str(path)]) == 2
+    assert capsys.readouterr().err.strip() == f'sfm: error: {library.value}'
+    with pytest.raises(StartupError) as node:
+        check_arguments(['node', '--ros-args', '--params-file', str(path)], JOINT_FILE)
+    assert str(node.value) == str(library.value)

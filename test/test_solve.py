@@ -341,15 +341,19 @@ def curve_by_scan(params, length):
 
 
 def straight_pull(params, pressure, length):
-    """F = N Ef Af (l / l0 - 1) - p pi r0^2, the stretched straight tube's pull [N]."""
-    return (params.fibre_count * params.fibre_stiffness * (length / params.initial_length - 1)
+    """F = N Ef Af (l / l0 - 1) - p pi r0^2, the stretched straight tube's pull [N].
+
+    The strain as (l - l0) / l0, exact to rounding however small it is.
+    """
+    strain = (length - params.initial_length) / params.initial_length
+    return (params.fibre_count * params.fibre_stiffness * strain
             - pressure * math.pi * params.end_cap_radius**2)
 
 
 def straight_scale(params, pressure, length):
     """The larger of the straight pull's two terms [N]: what its rounding is relative to."""
-    return max(params.fibre_count * params.fibre_stiffness * abs(length / params.initial_length
-                                                                 - 1),
+    strain = (length - params.initial_length) / params.initial_length
+    return max(params.fibre_count * params.fibre_stiffness * abs(strain),
                abs(pressure) * math.pi * params.end_cap_radius**2)
 
 

@@ -1,0 +1,240 @@
+"""ROS 2 parameter files, judged by one rule for the library, ``sfm`` and the nodes.
+
+A file that :func:`sfm_core.load_parameters` or ``sfm --params`` takes also starts the
+node, and one that either refuses is refused by both, with the same one-line message:
+an unreadable or malformed file, a section rcl would not apply to the node, a key the
+node does not declare (with the nearest declared one), a value of the wrong ROS 2 type,
+a missing model parameter, or a set the model refuses.
+
+The nodes' own settings (:data:`MUSCLE_NODE_SETTINGS`, :data:`JOINT_NODE_SETTINGS`) are
+described here, beside the model's schema, so that every entry point knows them; sfm_ros
+declares them as ROS parameters with descriptors.
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
+
+import yaml
+
+from .params import (PARAMETER_SPECS, MuscleParameters, RosYamlLoader, file_type_error,
+                     flattened, spec_types)
+
+
+class ParameterFileError(ValueError):
+    """A parameter file (or a value for it) refused: the message is the one line to show."""
+
+
+class Setting(NamedTuple):
+    """One of a node's own parameters (the model's come from the core's schemas)."""
+
+    name: str
+    default: float | str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] | None = None
+
+    def error(self, value: Any) -> str | None:
+        """Why ``value`` (of the right type) cannot be this setting, or None."""
+        if self.choices is not None and value not in self.choices:
+            return f'{self.name} = {value!r}: expected one of {", ".join(self.choices)}'
+        if self.minimum is not None and not self.minimum <= value <= self.maximum:
+            return (f'{self.name} = {value!r}: expected a value in '
+                    f'[{self.minimum:g}, {self.maximum:g}]')
+        return None
+
+
+#: The settings every node reads its pressures and judges its inputs by.
+INPUT_SETTINGS = (
+    Setting('pressure_reference', 'absolute',
+            "how pressure readings and commands are meant: 'absolute' (FluidPressure's "
+            "definition; gauge = reading - ambient_pressure) or 'gauge'",
+            choices=('absolute', 'gauge')),
+    Setting('ambient_pressure', 101325.0, 'ambient pressure [Pa]', 0.0, 1e7),
+    Setting('input_timeout', 1.0,
+            'age [s] after which an input counts as stale: the diagnostics say so, and no '
+            'command is computed from it until a fresh one arrives', 1e-3, 3600.0),
+)
+#: The muscle node's settings.
+MUSCLE_NODE_SETTINGS = (
+    *INPUT_SETTINGS,
+    Setting('max_pressure', 1.0e6,
+            'highest gauge pressure [Pa] the inverse solves may ask for', 1.0, 1e8),
+)
+#: The joint node's settings.
+JOINT_NODE_SETTINGS = (
+    Setting('joint_name', 'joint', "the joint's name in joint_states"),
+    *INPUT_SETTINGS,
+)
+
+
+def setting_types(settings) -> dict[str, type]:
+    """The ROS 2 types of node settings, by name (a default's type is its parameter's)."""
+    return {setting.name: type(setting.default) for setting in settings}
+
+
+def check_settings(values: Mapping[str, Any], settings) -> None:
+    """Raise ValueError, with the reason, for the first of ``settings`` ``values`` refuses.
+
+    Only the settings ``values`` holds are checked (a parameter change holds a few).
+    """
+    for setting in settings:
+        if setting.name in values:
+            error = setting.error(values[setting.name])
+            if error:
+                raise ValueError(error)
+
+
+class FileSchema(NamedTuple):
+    """What a node's parameter file may hold, and how its model is built from it."""
+
+    node_name: str              # the node, as the file's sections key it
+    model_types: Mapping[str, type]   # the model's names (nested: 'flexor.name'), types
+    settings: Sequence[Setting]       # the node's own
+    build: Callable[[Mapping[str, Any]], Any]   # the model from them; ValueError if invalid
+
+    @property
+    def types(self) -> dict[str, type]:
+        """Every declared name and its ROS 2 type."""
+        return {**self.model_types, **setting_types(self.settings)}
+
+    @property
+    def required(self) -> list[str]:
+        """The names a parameter file must give: the model's."""
+        return list(self.model_types)
+
+
+def load_file(path: str | Path, schema: FileSchema, namespace: str | None = None):
+    """The model a parameter file gives, judged as the node's start-up judges it.
+
+    Parameters
+    ----------
+    path : str or Path
+    schema : FileSchema
+    namespace : str, optional
+        The node's namespace, for the sections rcl applies to it; None: any namespace
+        (a file keyed ``/arm/muscle_node`` is taken, as the node in ``/arm`` would).
+
+    Raises
+    ------
+    ParameterFileError
+        For every refusal the module's docstring lists.
+    """
+    values = file_values(path, schema.node_name, namespace)
+    check_values(values, str(path), schema)
+    return build_model(values, str(path), schema)
+
+
+def build_model(values: Mapping[str, Any], where: str, schema: FileSchema):
+    """``schema``'s model of a file's checked ``values`` (``where``: the file, for messages).
+
+    Raises
+    ------
+    ParameterFileError
+        For a missing model parameter or a set the model refuses.
+    """
+    missing = [name for name in schema.required if name not in values]
+    if missing:
+        raise ParameterFileError(
+            f'{where}: missing {", ".join(missing)} (a parameter file gives every model '
+            "parameter, so that none is left at the prototype's value by mistake)")
+    try:
+        return schema.build(values)
+    except ValueError as error:
+        raise ParameterFileError(f'{where}: {error}') from None
+
+
+def file_values(path: str | Path, node_name: str,
+                namespace: str | None = None) -> dict[str, Any]:
+    """The values of the sections of ``path`` that rcl applies to the node, flattened.
+
+    Raises
+    ------
+    ParameterFileError
+        For a missing, unreadable or malformed file, or no section for the node.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ParameterFileError(f'parameter file {path} does not exist')
+    if path.is_dir():
+        raise ParameterFileError(f'parameter file {path} is a directory, not a file')
+    try:
+        document = yaml.load(path.read_text(), Loader=RosYamlLoader)
+    except OSError as error:
+        raise ParameterFileError(
+            f'cannot read parameter file {path}: {error.strerror}') from None
+    except UnicodeDecodeError as error:
+        raise ParameterFileError(f'cannot read parameter file {path}: not UTF-8 text '
+                                 f'(byte {error.start})') from None
+    except yaml.YAMLError as error:
+        where = getattr(error, 'problem_mark', None)
+        line = f' at line {where.line + 1}' if where is not None else ''
+        raise ParameterFileError(f'parameter file {path} is not valid YAML{line}: '
+                                 f'{getattr(error, "problem", error)}') from None
+    if not isinstance(document, dict):
+        raise ParameterFileError(f'{path}: expected a mapping of node names to '
+                                 '"ros__parameters:" sections')
+    full_name = f'{(namespace or "").rstrip("/")}/{node_name}'
+    values: dict[str, Any] = {}
+    for key, section in document.items():
+        if not isinstance(section, dict) or not isinstance(section.get('ros__parameters'),
+                                                           dict):
+            raise ParameterFileError(
+                f'{path}: section {key!r} has no "ros__parameters:" mapping')
+        key = str(key)
+        if key == node_name and namespace not in (None, '/'):
+            raise ParameterFileError(
+                f'{path}: section {key!r} applies only to a node outside any namespace, '
+                f'and this one is {full_name}: key it "/**/{node_name}"')
+        applies = key in (node_name, full_name, '/**', f'/**/{node_name}') or (
+            namespace is None and key.rsplit('/', 1)[-1] == node_name)
+        if applies:
+            values.update(flattened(section['ros__parameters']))
+    if not values:
+        raise ParameterFileError(f'{path}: no section for {full_name} '
+                                 f'(expected "/**/{node_name}: ros__parameters: ...")')
+    return values
+
+
+def check_values(values: Mapping[str, Any], where: str, schema: FileSchema) -> None:
+    """Refuse the first of ``values`` that is undeclared, mistyped or out of its range.
+
+    Raises
+    ------
+    ParameterFileError
+        ``where: unknown parameter 'fibre_aera' (did you mean 'fibre_area'?); declared:
+        ...``, the type's message of :func:`sfm_core.params.file_type_error`, or a node
+        setting's (:meth:`Setting.error`). The model's own ranges are its record's to
+        check (:func:`build_model`).
+    """
+    for name, value in values.items():
+        check_value(name, value, where, schema)
+
+
+def check_value(name: str, value: Any, where: str, schema: FileSchema) -> None:
+    """Refuse ``value`` for ``name`` as :func:`check_values` does."""
+    types = schema.types
+    kind = types.get(name)
+    if kind is None:
+        nearest = difflib.get_close_matches(name, types, n=1)
+        hint = f' (did you mean {nearest[0]!r}?)' if nearest else ''
+        raise ParameterFileError(f'{where}: unknown parameter {name!r}{hint}; '
+                                 f'declared: {", ".join(types)}')
+    error = file_type_error(name, value, kind)
+    setting = next((s for s in schema.settings if s.name == name), None)
+    if error is None and setting is not None:
+        error = setting.error(value)
+    if error:
+        raise ParameterFileError(f'{where}: {error}')
+
+
+def _muscle(values: Mapping[str, Any]) -> MuscleParameters:
+    return MuscleParameters(**{spec.name: values[spec.name] for spec in PARAMETER_SPECS})
+
+
+#: The muscle node's file (``/**/muscle_node: ros__parameters:``): config/prototype.yaml.
+MUSCLE_FILE = FileSchema('muscle_node', spec_types(PARAMETER_SPECS), MUSCLE_NODE_SETTINGS,
+                         _muscle)
