@@ -23,9 +23,9 @@ import csv
 import json
 import logging
 import math
-import os
 import re
 import sys
+import tempfile
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
@@ -292,18 +292,28 @@ def _check_grid(option: str, values, low=-math.inf, high=math.inf, what='') -> N
 
 
 def _writable(option: str, path: str, directory: bool = False) -> None:
-    """Refuse an output path that cannot be written, before anything is computed."""
+    """Refuse an output path that cannot be written, before anything is computed.
+
+    Its folder must exist (nothing is created but the output itself: a DIR of
+    ``figures --out``, not its parents) and take a file, tried by making an unnamed one
+    there (``os.access`` says yes to root in /proc).
+    """
     target = Path(path)
-    parent = target if directory and target.exists() else target.parent
     if directory and target.exists() and not target.is_dir():
         raise UsageError(f'{option} {path}: exists and is not a directory')
     if not directory and target.is_dir():
         raise UsageError(f'{option} {path}: is a directory, not a file')
-    existing = parent
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK):
-        raise UsageError(f'{option} {path}: {existing} is not a writable directory')
+    folder = target if directory and target.is_dir() else target.parent
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f'{option} {path}: {folder} is not a directory')
+    if not folder.is_dir():
+        raise UsageError(f'{option} {path}: the directory {folder} does not exist')
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        raise UsageError(f'{option} {path}: cannot write in {folder} '
+                         f'({error.strerror or error})') from None
 
 
 def _progress(done: int, total: int) -> None:

@@ -29,8 +29,7 @@ def _pyplot():
 
 
 def _save(figure, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = Path(path)              # its folder exists: the CLI checked it before any work
     figure.tight_layout()
     # 'tight': the legend below the axes (see _legend) is part of the picture
     figure.savefig(path, dpi=110, bbox_inches='tight')
@@ -167,6 +166,7 @@ def paper_figures(params: MuscleParameters, out_dir,
                   progress: Callable[[str], None] | None = None) -> list[Path]:
     """The paper's Figs. 4 and 7-11 from the model, as PNG files in ``out_dir``."""
     out = Path(out_dir)
+    out.mkdir(exist_ok=True)       # the folder asked for, not its parents
     written = []
 
     def note(name):

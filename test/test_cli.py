@@ -401,3 +401,25 @@ def test_scalar_commands_and_the_nodes_load_neither_numba_nor_scipy(setup):
     result = subprocess.run([sys.executable, '-c', LOADED.format(setup=setup, heavy=HEAVY)],
                             capture_output=True, text=True, check=True)
     assert result.stdout.splitlines()[-1] == '[]'
+
+
+@pytest.mark.parametrize('argv', [
+    ['figures', '--out', '{bad}'],
+    ['characteristic', '--plot', '{bad}/x.png'],
+    ['optimise', '--force', '200', '--contraction', '0.05', '--pressure', '3e5',
+     '--out', '{bad}/d.yaml'],
+    ['sweep', 'length', '--values', '0.1:0.2:3', '--plot', '{bad}/s.png'],
+    ['joint', 'map', '--flexor-pressure', '2e5', '--extensor-pressure', '2e5',
+     '--plot', '{bad}/j.png'],
+])
+@pytest.mark.parametrize('bad', ['/proc/nope', '{tmp}/absent/dir'])
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(capsys, tmp_path, argv,
+                                                                     bad):
+    # /proc takes no file even for root; a missing folder is not made for the output
+    bad = bad.format(tmp=tmp_path)
+    argv = [a.format(bad=bad) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'Traceback' not in err, err
+    assert err.startswith('sfm: error: --') and bad in err, err
+    assert not (tmp_path / 'absent').exists()
