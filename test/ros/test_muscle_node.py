@@ -27,7 +27,8 @@ def muscle():
 
 def test_force_is_the_cores_for_the_same_inputs(muscle_node, probe, muscle):
     inputs = Inputs(probe)
-    for gauge, length in [(3e5, 0.095), (1e5, 0.1), (4e5, 0.09), (2e5, 0.08)]:
+    # (0 Pa at 0.101 m: the stretched straight tube, 1,680 N through its fibres)
+    for gauge, length in [(3e5, 0.095), (1e5, 0.1), (4e5, 0.09), (2e5, 0.08), (0.0, 0.101)]:
         state = inputs.send(gauge, length)
         expected = solve_force(muscle, gauge, length)
         probe.wait_for(lambda: inputs.forces and inputs.forces[-1].data == expected.force,
