@@ -23,18 +23,22 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- the figures of the design tool and of the joint (the plot options, sfm figures) -->
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>ament_cmake_pytest</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-mpmath</test_depend>
   <test_depend>python3-flake8</test_depend>
+  <!-- the docstring convention .flake8 sets (pep257) is checked by this plug-in -->
+  <test_depend>python3-flake8-docstrings</test_depend>
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -49,7 +49,7 @@ def residual_of(params, record):
 
 @pytest.mark.parametrize('pressure', [0.2 * BAR, 1 * BAR, 2 * BAR, 4 * BAR, 8 * BAR])
 @pytest.mark.parametrize('contraction', [-0.01, 0.0, 0.025, 0.05, 0.1, 0.3])
-def test_forward_matches_a_40_digit_solve_of_the_five_equations(prototype, reference,
+def test_forward_matches_a_40_digit_solve_of_the_five_equations(prototype, stored_reference,
                                                                 pressure, contraction):
     length = prototype.initial_length * (1 - contraction)
     record = solve_force(prototype, pressure, length)
@@ -59,7 +59,7 @@ def test_forward_matches_a_40_digit_solve_of_the_five_equations(prototype, refer
         assert pressure == 0.2 * BAR and contraction > 0 and record.status is Status.SLACK
         assert threshold_pressure(prototype, length) > pressure
         return
-    exact = reference(prototype, pressure, length, record.phi)
+    exact = stored_reference(pressure, length)
     for name in FIELDS:
         assert getattr(record, name) == pytest.approx(exact[name], rel=1e-11, abs=1e-9), name
     assert residual_of(prototype, record).max() <= 1e-12
@@ -129,12 +129,23 @@ def test_contracted_beyond_what_the_pressure_can_tighten_is_slack(prototype):
     assert record.status is Status.SLACK
 
 
-def test_taut_but_pushing_is_no_pull_and_still_an_exact_equilibrium(prototype, reference):
+def test_taut_but_pushing_is_no_pull_and_still_an_exact_equilibrium(
+        prototype, stored_reference):
     record = solve_force(prototype, 1 * BAR, 0.07)
     assert record.status is Status.NO_PULL
     assert record.force < 0 and record.fibre_tension > 0
-    exact = reference(prototype, record.pressure, record.length, record.phi)
+    exact = stored_reference(1 * BAR, 0.07)
     assert record.force == pytest.approx(exact['force'], rel=1e-11)
+
+
+def test_the_stored_references_are_the_40_digit_solves(prototype, reference):
+    # the digits test/data holds are what mpmath gives for them today
+    import json
+    from conftest import STORED
+    for row in json.loads(STORED.read_text())['solves']:
+        exact = reference(prototype, row['pressure'], row['length'], row['phi'])
+        for name in FIELDS:
+            assert exact[name] == pytest.approx(row[name], rel=1e-15, abs=1e-300), name
 
 
 def test_strain_above_the_limit_is_computed_but_flagged(prototype):
