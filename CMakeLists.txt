@@ -27,9 +27,18 @@ if(SFM_INSTALL_PYTHON_PACKAGES)
   ament_python_install_package(sfm_ros)
 endif()
 
+# the command lines sfm and sfm-ros, on PATH once the workspace is sourced (a pip
+# install makes them from setup.py's entry points instead)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+if(SFM_INSTALL_PYTHON_PACKAGES)
+  foreach(command sfm sfm-ros)
+    configure_file(nodes/${command}.in ${CMAKE_CURRENT_BINARY_DIR}/${command} @ONLY)
+    install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/${command} DESTINATION bin)
+  endforeach()
+endif()
+
 # where `ros2 run sfm_muscle muscle_node` and launch_ros look for it, with the interpreter
 # the package is built for in its first line (not whichever python comes first on PATH)
-find_package(Python3 REQUIRED COMPONENTS Interpreter)
 foreach(node muscle_node joint_node)
   configure_file(nodes/${node}.in ${CMAKE_CURRENT_BINARY_DIR}/${node} @ONLY)
   install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/${node} DESTINATION lib/${PROJECT_NAME})

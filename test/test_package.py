@@ -4,9 +4,11 @@
 stops at the first key it cannot resolve, before installing anything: one unknown key
 and ``colcon build`` never starts. The rosdep data (ros/rosdistro's rosdep/base.yaml,
 rosdep/python.yaml and jazzy/distribution.yaml) lie in the workplace's
-shared/rosdistro/; where that folder is absent the test skips, saying so.
+shared/rosdistro/ (beside the clone, or in $SFM_SHARED); where that folder is absent
+the test skips, saying so.
 """
 
+import os
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
@@ -14,7 +16,9 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-ROSDISTRO = ROOT.parent / 'shared' / 'rosdistro'
+#: the workplace's shared/ folder: beside the clone, or where SFM_SHARED says
+SHARED = Path(os.environ.get('SFM_SHARED', ROOT.parent / 'shared'))
+ROSDISTRO = SHARED / 'rosdistro'
 DEPENDS = ('depend', 'build_depend', 'buildtool_depend', 'build_export_depend',
            'exec_depend', 'test_depend', 'doc_depend')
 

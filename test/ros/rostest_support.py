@@ -19,7 +19,26 @@ from sfm_muscle.msg import MuscleState
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'prototype.yaml'
-EXECUTABLE = Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'muscle_node'
+
+
+def package_prefix() -> Path:
+    """Where sfm_muscle is installed, found as ros2 run finds it: by the ament index.
+
+    The first prefix of AMENT_PREFIX_PATH that has it (a sourced workspace's, before
+    the underlay's); the pip environment's own (.venv/, as scripts/test runs the suite)
+    where the variable is not set.
+    """
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    if not os.environ.get('AMENT_PREFIX_PATH'):
+        return Path(sys.prefix)
+    try:
+        return Path(get_package_prefix('sfm_muscle'))
+    except PackageNotFoundError:
+        pytest.fail(f'sfm_muscle is on no prefix of AMENT_PREFIX_PATH '
+                    f'({os.environ["AMENT_PREFIX_PATH"]}): build and source it')
+
+
+EXECUTABLE = package_prefix() / 'lib' / 'sfm_muscle' / 'muscle_node'
 TIMEOUT = 10.0   # discovery of a fresh process took 2-4 s here now and then
 AMBIENT = 101325.0
 NS = '/muscle'

@@ -3,11 +3,14 @@
 The colcon route is the README's, run as written by test_readme.py.
 """
 
+import json
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from sfm_core import Status
 from sfm_muscle.msg import MuscleState
@@ -30,9 +33,12 @@ def clean_tree(destination: Path) -> Path:
 
 
 def run(command, cwd):
-    # the environment is the underlay, as `source /opt/ros/jazzy/setup.bash` makes it
+    # the underlay as `source /opt/ros/jazzy/setup.bash` makes it, the environment's own
+    # prefixes kept after it (a sourced workspace's)
+    prefixes = [str(VENV), *os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)]
     environment = dict(os.environ, PATH=f'{VENV / "bin"}:{os.environ["PATH"]}',
-                       AMENT_PREFIX_PATH=str(VENV))
+                       AMENT_PREFIX_PATH=os.pathsep.join(dict.fromkeys(p for p in prefixes
+                                                                       if p)))
     result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, env=environment)
     assert result.returncode == 0, f'{command} failed:\n{result.stdout}\n{result.stderr}'
     return result
@@ -48,6 +54,8 @@ def installed_files(prefix: Path):
         'joint launch': prefix / 'share' / 'sfm_muscle' / 'launch' / 'joint.launch.py',
         'joint interface': prefix / 'share' / 'sfm_muscle' / 'srv' / 'JointPressures.srv',
         'package.xml': prefix / 'share' / 'sfm_muscle' / 'package.xml',
+        'sfm command': prefix / 'bin' / 'sfm',
+        'sfm-ros command': prefix / 'bin' / 'sfm-ros',
         'ament index': prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
         / 'sfm_muscle',
         'interface': prefix / 'share' / 'sfm_muscle' / 'srv' / 'InversePressure.srv',
@@ -67,6 +75,13 @@ def test_cmake_configures_builds_and_installs(tmp_path):
     site = next(prefix.glob('lib/python3*/site-packages'))
     for package in ('sfm_core', 'sfm_ros', 'sfm_muscle'):
         assert (site / package / '__init__.py').exists(), package
+    # the installed command line, run from the prefix as a sourced workspace runs it
+    result = subprocess.run(
+        [str(prefix / 'bin' / 'sfm'), 'force', '--pressure', '0', '--length', '0.101',
+         '--json'], capture_output=True, text=True,
+        env=dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix)))
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)['force'] == pytest.approx(1680.0, rel=1e-12)
     # the node runs with the interpreter it was built for, whatever comes first on PATH
     for name in ('executable', 'joint executable'):
         executable = installed_files(prefix)[name]

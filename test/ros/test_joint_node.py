@@ -5,8 +5,6 @@ import json
 import math
 import signal
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -20,11 +18,11 @@ from sfm_core.joint import joint_forward, joint_inverse, least_co_contraction, l
 from sfm_muscle.msg import JointTarget
 from sfm_muscle.srv import JointPressures
 
-from rostest_support import AMBIENT, RELIABLE, ROOT, NodeProcess
+from rostest_support import AMBIENT, EXECUTABLE, RELIABLE, ROOT, NodeProcess, package_prefix
 
 NS = '/elbow'
 JOINT_CONFIG = ROOT / 'config' / 'joint.yaml'
-JOINT_EXECUTABLE = [str(sys.prefix + '/lib/sfm_muscle/joint_node')]
+JOINT_EXECUTABLE = [str(EXECUTABLE.with_name('joint_node'))]
 BAR = 1e5
 
 
@@ -250,7 +248,7 @@ def test_sigterm_ends_it_cleanly(ros_context, probe):
 
 def test_the_client_calls_the_service(joint_node, probe, joint):
     # as the README's worked example: sfm-ros --namespace /elbow joint-pressures ...
-    result = subprocess.run([str(Path(sys.prefix) / 'bin' / 'sfm-ros'), '--namespace', NS,
+    result = subprocess.run([str(package_prefix() / 'bin' / 'sfm-ros'), '--namespace', NS,
                              'joint-pressures', '--angle', '0.1', '--torque', '2',
                              '--stiffness', '20'], capture_output=True, text=True,
                             timeout=60)

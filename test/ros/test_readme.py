@@ -6,10 +6,18 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from test_build import installed_files
 
 ROOT = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
+
+# the README's pip route: a clone whose scripts/setup made .venv/ (in a ROS workspace's
+# colcon test, the source folder has none, and there is no pip route to test)
+pytestmark = pytest.mark.skipif(not (ROOT / '.venv').is_dir(),
+                                reason=f'no .venv/ in {ROOT}: the README\'s pip route is '
+                                'tested from a clone that scripts/setup set up')
 
 
 def readme_block(name: str) -> str:
