@@ -26,12 +26,13 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
+  <!-- the oldest versions: Ubuntu noble's (scripts/test-oldest runs the suite on them) -->
+  <exec_depend version_gte="1.26">python3-numpy</exec_depend>
+  <exec_depend version_gte="1.11">python3-scipy</exec_depend>
+  <exec_depend version_gte="6.0.1">python3-yaml</exec_depend>
+  <exec_depend version_gte="0.59">python3-numba</exec_depend>
   <!-- the figures of the design tool and of the joint (the plot options, sfm figures) -->
-  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend version_gte="3.6">python3-matplotlib</exec_depend>
 
   <test_depend>ament_cmake_pytest</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -6,6 +6,7 @@ and compiles the solver kernel with mypyc (pyproject.toml brings it to the build
 """
 
 import os
+import warnings
 
 from setuptools import setup
 
@@ -13,22 +14,30 @@ from setuptools import setup
 def native_kernel():
     """The solver kernel compiled by mypyc (the same source, typed), or none.
 
-    It runs the scalar solves about 3x faster than CPython does. Without mypyc, or with
-    SFM_PURE_PYTHON=1 (a machine without a C compiler), the kernel runs as plain Python.
+    It runs the scalar solves about 3x faster than CPython does. Without mypyc, with
+    SFM_PURE_PYTHON=1 (a machine without a C compiler), or where mypyc fails in any way
+    (an older mypyc without ``group_name``, a C compiler that refuses its output), the
+    kernel runs as plain Python, after a warning: the same answers, slower.
     """
     if os.environ.get('SFM_PURE_PYTHON') == '1':
         return []
     try:
         from mypyc.build import mypycify
+        # mypy checks the two modules it compiles, and reads the others only for types
+        extensions = mypycify(['--ignore-missing-imports', '--follow-imports=silent',
+                               'sfm_core/equilibrium.py', 'sfm_core/kernel.py'],
+                              opt_level='3', group_name='sfm_core_native')
     except ImportError:
         return []
-    # mypy checks the two modules it compiles, and reads the others only for their types
-    extensions = mypycify(['--ignore-missing-imports', '--follow-imports=silent',
-                           'sfm_core/equilibrium.py', 'sfm_core/kernel.py'],
-                          opt_level='3', group_name='sfm_core_native')
+    except Exception as error:        # any failure of mypyc's: the kernel stays Python
+        warnings.warn(f'mypyc could not compile the solver kernel ({type(error).__name__}: '
+                      f'{error}): it runs as plain Python, the scalar solves ~3x slower')
+        return []
     for extension in extensions:
         # CPython's float arithmetic, rounding for rounding: no fused multiply-adds
         extension.extra_compile_args.append('-ffp-contract=off')
+        # a compiler error is a warning, the module then plain Python
+        extension.optional = True
     return extensions
 
 
@@ -38,8 +47,9 @@ setup(
     description='Static model of the straight-fibres pneumatic muscle, served to ROS 2',
     packages=['sfm_core', 'sfm_ros'],
     python_requires='>=3.10',
-    install_requires=['numpy>=1.24', 'scipy>=1.10', 'PyYAML>=6', 'numba>=0.60'],
-    extras_require={'plot': ['matplotlib>=3.7']},
+    # the oldest: Ubuntu noble's, which a ROS workspace gets (scripts/test-oldest)
+    install_requires=['numpy>=1.26', 'scipy>=1.11', 'PyYAML>=6.0.1', 'numba>=0.59'],
+    extras_require={'plot': ['matplotlib>=3.6']},
     ext_modules=native_kernel(),
     data_files=[('share/sfm_muscle/config', ['config/prototype.yaml', 'config/joint.yaml'])],
     entry_points={'console_scripts': ['sfm = sfm_core.cli:main',

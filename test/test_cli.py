@@ -398,6 +398,9 @@ LOADED = ('import sys; {setup}; '
     'import sfm_ros.muscle_node, sfm_ros.joint_node',
 ])
 def test_scalar_commands_and_the_nodes_load_neither_numba_nor_scipy(setup):
+    if 'sfm_ros' in setup:
+        pytest.importorskip('rclpy', reason='the nodes need rclpy (the core suite runs '
+                            'without it against the oldest declared versions)')
     result = subprocess.run([sys.executable, '-c', LOADED.format(setup=setup, heavy=HEAVY)],
                             capture_output=True, text=True, check=True)
     assert result.stdout.splitlines()[-1] == '[]'

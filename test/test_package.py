@@ -89,3 +89,42 @@ def test_the_rule_reader_tells_a_key_without_a_noble_rule():
     assert not noble_rule({'ubuntu': {'noble': None, '*': ['python3-x']}})
     assert not noble_rule({'debian': ['python3-x']})
     assert not noble_rule(None)
+
+
+def test_the_oldest_versions_tested_are_the_ones_declared():
+    # requirements-oldest.txt (what scripts/test-oldest runs the suite on), setup.py's
+    # install_requires and package.xml's version_gte say the same versions
+    pinned = dict(line.split('==') for line in (ROOT / 'requirements-oldest.txt')
+                  .read_text().splitlines() if '==' in line and not line.startswith('#'))
+    setup = (ROOT / 'setup.py').read_text()
+    tree = ElementTree.parse(ROOT / 'package.xml')
+    gte = {element.text.strip(): element.get('version_gte')
+           for element in tree.getroot().iter('exec_depend')}
+    for name, key in (('numpy', 'python3-numpy'), ('scipy', 'python3-scipy'),
+                      ('PyYAML', 'python3-yaml'), ('numba', 'python3-numba'),
+                      ('matplotlib', 'python3-matplotlib')):
+        assert f"'{name}>={gte[key]}'" in setup, (name, gte[key])
+        assert pinned[name].startswith(gte[key]), (name, pinned[name], gte[key])
+
+
+def test_a_failing_mypyc_leaves_the_kernel_plain_python(monkeypatch):
+    # an older mypyc (no group_name keyword) stopped pip install with a TypeError
+    import ast
+    import sys
+    import types
+    import warnings
+    source = (ROOT / 'setup.py').read_text()
+    function = next(node for node in ast.parse(source).body
+                    if isinstance(node, ast.FunctionDef) and node.name == 'native_kernel')
+    namespace = {'os': os, 'warnings': warnings}
+    exec(compile(ast.Module([function], []), 'setup.py', 'exec'), namespace)
+
+    def old_mypycify(paths, opt_level='3'):
+        return []
+    build = types.ModuleType('mypyc.build')
+    build.mypycify = old_mypycify
+    monkeypatch.setitem(sys.modules, 'mypyc', types.ModuleType('mypyc'))
+    monkeypatch.setitem(sys.modules, 'mypyc.build', build)
+    monkeypatch.delenv('SFM_PURE_PYTHON', raising=False)
+    with pytest.warns(UserWarning, match='runs as plain Python'):
+        assert namespace['native_kernel']() == []
