@@ -36,6 +36,7 @@ from .params import (PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_para
 from .results import Equilibrium, Status, input_error
 from .length import solve_length
 from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_pressure
+from .units import argument_type as _quantity, parse_quantity
 
 logger = logging.getLogger('sfm')
 
@@ -90,27 +91,31 @@ def _parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest='command', required=True)
     force = commands.add_parser('force', parents=[common],
                                 help='pulling force at a pressure and a length')
-    force.add_argument('--pressure', type=float, required=True, help='gauge pressure [Pa]')
-    force.add_argument('--length', type=float, required=True, help='length [m]')
+    force.add_argument('--pressure', type=_quantity('pressure'),
+                       required=True, help='gauge pressure [Pa]')
+    force.add_argument('--length', type=_quantity('length'), required=True, help='length [m]')
     pressure = commands.add_parser('pressure', parents=[common],
                                    help='gauge pressure that gives a target force')
-    pressure.add_argument('--force', type=float, required=True, help='target force [N]')
-    pressure.add_argument('--length', type=float, required=True, help='length [m]')
-    pressure.add_argument('--max-pressure', type=float, default=DEFAULT_MAX_PRESSURE,
+    pressure.add_argument('--force', type=_quantity('force'),
+                          required=True, help='target force [N]')
+    pressure.add_argument('--length', type=_quantity('length'), required=True, help='length [m]')
+    pressure.add_argument('--max-pressure', type=_quantity('pressure'),
+                          default=DEFAULT_MAX_PRESSURE,
                           help='supply limit [Pa] (default %(default)g)')
     length = commands.add_parser('length', parents=[common],
                                  help='equilibrium length at a pressure under a load')
-    length.add_argument('--pressure', type=float, required=True, help='gauge pressure [Pa]')
-    length.add_argument('--force', type=float, required=True,
+    length.add_argument('--pressure', type=_quantity('pressure'),
+                        required=True, help='gauge pressure [Pa]')
+    length.add_argument('--force', type=_quantity('force'), required=True,
                         help='load [N]; 0 gives the free contraction (stroke)')
     output = argparse.ArgumentParser(add_help=False)
     output.add_argument('--csv', action='store_true', help='print CSV instead of a table')
     output.add_argument('--plot', metavar='FILE.png',
                         help='also draw the figure (needs pip install ".[plot]")')
     grid = argparse.ArgumentParser(add_help=False)
-    grid.add_argument('--pressures', type=_floats, default=[1e5, 2e5, 3e5, 4e5],
+    grid.add_argument('--pressures', type=_floats('pressure'), default=[1e5, 2e5, 3e5, 4e5],
                       help='gauge pressures [Pa]: "a,b,c" or "start:stop:count"')
-    grid.add_argument('--contractions', type=_floats,
+    grid.add_argument('--contractions', type=_floats('ratio'),
                       default=[0.0, 0.025, 0.05, 0.075, 0.10],
                       help='contraction ratios [1]: "a,b,c" or "start:stop:count"')
     characteristic = commands.add_parser(
@@ -121,16 +126,20 @@ def _parser() -> argparse.ArgumentParser:
     sweep = commands.add_parser('sweep', parents=[common, output, grid],
                                 help='force and max strain vs l0 or ri = r0 (Figs. 8-11)')
     sweep.add_argument('parameter', choices=('length', 'radius'))
-    sweep.add_argument('--values', type=_floats, required=True,
+    sweep.add_argument('--values', type=_floats('length'), required=True,
                        help='initial lengths or radii [m]: "start:stop:count" or a list')
     optimise = commands.add_parser('optimise', parents=[common, output],
                                    help='the smallest l0 and ri = r0 meeting a target force')
-    optimise.add_argument('--force', type=float, required=True, help='target force [N]')
-    optimise.add_argument('--contraction', type=float, required=True, help='[1]')
-    optimise.add_argument('--pressure', type=float, required=True, help='gauge [Pa]')
-    optimise.add_argument('--length-bounds', type=float, nargs=2, default=[0.02, 0.5],
+    optimise.add_argument('--force', type=_quantity('force'),
+                          required=True, help='target force [N]')
+    optimise.add_argument('--contraction', type=_quantity('ratio'), required=True, help='[1]')
+    optimise.add_argument('--pressure', type=_quantity('pressure'),
+                          required=True, help='gauge [Pa]')
+    optimise.add_argument('--length-bounds', type=_quantity('length'),
+                          nargs=2, default=[0.02, 0.5],
                           metavar=('MIN', 'MAX'), help='initial length bounds [m]')
-    optimise.add_argument('--radius-bounds', type=float, nargs=2, default=[0.002, 0.05],
+    optimise.add_argument('--radius-bounds', type=_quantity('length'),
+                          nargs=2, default=[0.002, 0.05],
                           metavar=('MIN', 'MAX'), help='radius bounds [m]')
     optimise.add_argument('--out', metavar='FILE.yaml', help='write the design')
     fit = commands.add_parser('fit', parents=[common, output],
@@ -166,25 +175,26 @@ def _joint_parser(commands, output) -> None:
     actions = joint.add_subparsers(dest='joint_command', required=True)
     forward = actions.add_parser('forward', parents=[common],
                                  help='torque and stiffness at an angle and two pressures')
-    forward.add_argument('--angle', type=float, required=True, help='[rad], + in flexion')
+    forward.add_argument('--angle', type=_quantity('angle'),
+                         required=True, help='[rad], + in flexion')
     for name in ('flexor', 'extensor'):
-        forward.add_argument(f'--{name}-pressure', type=float, required=True,
+        forward.add_argument(f'--{name}-pressure', type=_quantity('pressure'), required=True,
                              help='gauge [Pa]')
     inverse = actions.add_parser('inverse', parents=[common],
                                  help='the two pressures for a torque and a stiffness')
-    inverse.add_argument('--angle', type=float, required=True, help='[rad]')
-    inverse.add_argument('--torque', type=float, required=True, help='[N m]')
-    inverse.add_argument('--stiffness', type=float,
+    inverse.add_argument('--angle', type=_quantity('angle'), required=True, help='[rad]')
+    inverse.add_argument('--torque', type=_quantity('torque'), required=True, help='[N m]')
+    inverse.add_argument('--stiffness', type=_quantity('stiffness'),
                          help='[N m/rad] (default: the least co-contraction)')
     joint_map = actions.add_parser(
         'map', parents=[common, output],
         help='torque and stiffness over the angle range at two pressures, or (with '
              '--region) the reachable torque and stiffness at some angles')
     for name in ('flexor', 'extensor'):
-        joint_map.add_argument(f'--{name}-pressure', type=float, help='gauge [Pa]')
-    joint_map.add_argument('--angles', type=_floats, help='angles [rad] (default: the '
-                                                          'range in 13 steps; with '
-                                                          '--region: -max, 0, +max)')
+        joint_map.add_argument(f'--{name}-pressure', type=_quantity('pressure'), help='gauge [Pa]')
+    joint_map.add_argument('--angles', type=_floats('angle'),
+                           help='angles [rad] (default: the range in 13 steps; with '
+                                '--region: -max, 0, +max)')
     joint_map.add_argument('--region', action='store_true',
                            help='the reachable (torque, stiffness) region at each angle: '
                                 'the least and most stiffness at 21 torques')
@@ -264,24 +274,32 @@ def _cell(value) -> str:
     return str(value)
 
 
-def _floats(text: str) -> list[float]:
-    """A non-empty list of finite numbers: '1e5,2e5,3e5' or a range 'start:stop:count'."""
-    try:
-        if ':' in text:
-            start, stop, count = text.split(':')
-            if int(count) < 1:
-                raise argparse.ArgumentTypeError(f'{text!r}: the count must be at least 1')
-            values = list(np.linspace(float(start), float(stop), int(count)))
-        else:
-            values = [float(v) for v in text.split(',') if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f'{text!r}: expected numbers "a,b,c" or a range "start:stop:count"') from None
-    if not values:
-        raise argparse.ArgumentTypeError(f'{text!r}: no values')
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f'{text!r}: every value must be finite')
-    return [float(v) for v in values]
+def _floats(kind: str):
+    """An argparse type: a non-empty list of finite ``kind`` values.
+
+    '1e5,2e5,3e5' or a range 'start:stop:count', each value with its unit or in SI.
+    """
+    def parse(text: str) -> list[float]:
+        try:
+            if ':' in text:
+                start, stop, count = text.split(':')
+                if int(count) < 1:
+                    raise argparse.ArgumentTypeError(
+                        f'{text!r}: the count must be at least 1')
+                values = list(np.linspace(parse_quantity(start, kind),
+                                          parse_quantity(stop, kind), int(count)))
+            else:
+                values = [parse_quantity(v, kind) for v in text.split(',') if v.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f'{text!r}: expected numbers "a,b,c" or a range "start:stop:count"') from None
+        if not values:
+            raise argparse.ArgumentTypeError(f'{text!r}: no values')
+        if not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(f'{text!r}: every value must be finite')
+        return [float(v) for v in values]
+    parse.__name__ = f'{kind} list'
+    return parse
 
 
 def _check_grid(option: str, values, low=-math.inf, high=math.inf, what='') -> None:

@@ -26,6 +26,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
+from sfm_core.units import argument_type as _quantity
 from sfm_muscle.msg import MuscleState
 from sfm_muscle.srv import InversePressure, JointPressures, PredictForce
 
@@ -135,8 +136,12 @@ def _target(client: Client, args) -> None:
     while not commands and time.monotonic() < end:
         target_pub.publish(Float64(data=args.force))
         rclpy.spin_once(client, timeout_sec=0.2)
-    _print({'force_target': args.force,
-            'pressure_command': commands[0] if commands else None})
+    # the command is in the node's reference; its gauge value beside it, as inverse gives
+    command = commands[0] if commands else None
+    gauge = None if command is None else (
+        command - args.ambient if args.reference == 'absolute' else command)
+    _print({'force_target': args.force, 'pressure_command': command,
+            'reference': args.reference, 'gauge_pressure': gauge})
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -144,38 +149,44 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--namespace', default='/muscle', help='the node\'s namespace')
     parser.add_argument('--reference', choices=('absolute', 'gauge'), default='absolute',
                         help="the node's pressure_reference (default absolute)")
-    parser.add_argument('--ambient', type=float, default=101325.0,
+    parser.add_argument('--ambient', type=_quantity('pressure'), default=101325.0,
                         help='ambient pressure [Pa] for absolute readings')
     commands = parser.add_subparsers(dest='command', required=True)
     echo = commands.add_parser('echo', help='print messages of a topic')
     echo.add_argument('topic', choices=sorted(TOPIC_TYPES))
     echo.add_argument('--count', type=int, default=0, help='stop after N (0: never)')
     pub = commands.add_parser('pub', help='publish a pressure and a length')
-    pub.add_argument('--pressure', type=float, required=True, help='gauge pressure [Pa]')
-    pub.add_argument('--length', type=float, required=True, help='length [m]')
+    pub.add_argument('--pressure', type=_quantity('pressure'),
+                     required=True, help='gauge pressure [Pa]')
+    pub.add_argument('--length', type=_quantity('length'), required=True, help='length [m]')
     pub.add_argument('--rate', type=float, default=10.0, help='messages per second')
     pub.add_argument('--count', type=int, default=1, help='how many times')
     ramp = commands.add_parser('ramp', help='publish a ramp of pressures at one length')
-    ramp.add_argument('--from', dest='start', type=float, required=True, help='[Pa] gauge')
-    ramp.add_argument('--to', dest='stop', type=float, required=True, help='[Pa] gauge')
-    ramp.add_argument('--length', type=float, required=True, help='length [m]')
+    ramp.add_argument('--from', dest='start', type=_quantity('pressure'),
+                      required=True, help='[Pa] gauge')
+    ramp.add_argument('--to', dest='stop', type=_quantity('pressure'),
+                      required=True, help='[Pa] gauge')
+    ramp.add_argument('--length', type=_quantity('length'), required=True, help='length [m]')
     ramp.add_argument('--steps', type=int, default=11)
     ramp.add_argument('--rate', type=float, default=10.0, help='steps per second')
     predict = commands.add_parser('predict', help='call predict_force')
-    predict.add_argument('--pressure', type=float, required=True, help='gauge [Pa]')
-    predict.add_argument('--length', type=float, default=0.0,
+    predict.add_argument('--pressure', type=_quantity('pressure'),
+                         required=True, help='gauge [Pa]')
+    predict.add_argument('--length', type=_quantity('length'), default=0.0,
                          help='length [m]; 0: the latest measured one')
     inverse = commands.add_parser('inverse', help='call inverse_pressure')
-    inverse.add_argument('--force', type=float, required=True, help='target force [N]')
-    inverse.add_argument('--length', type=float, default=0.0,
+    inverse.add_argument('--force', type=_quantity('force'),
+                         required=True, help='target force [N]')
+    inverse.add_argument('--length', type=_quantity('length'), default=0.0,
                          help='length [m]; 0: the latest measured one')
     target = commands.add_parser('target', help='send one force_target, print the command')
-    target.add_argument('--force', type=float, required=True, help='target force [N]')
+    target.add_argument('--force', type=_quantity('force'), required=True, help='target force [N]')
     joint = commands.add_parser('joint-pressures', help="call a joint node's joint_pressures")
-    joint.add_argument('--angle', type=float, default=math.nan,
+    joint.add_argument('--angle', type=_quantity('angle'), default=math.nan,
                        help='joint angle [rad]; default: the latest measured one')
-    joint.add_argument('--torque', type=float, required=True, help='target torque [N m]')
-    joint.add_argument('--stiffness', type=float, default=math.nan,
+    joint.add_argument('--torque', type=_quantity('torque'),
+                       required=True, help='target torque [N m]')
+    joint.add_argument('--stiffness', type=_quantity('stiffness'), default=math.nan,
                        help='target stiffness [N m/rad]; default: the least co-contraction')
     return parser
 

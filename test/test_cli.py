@@ -1,6 +1,7 @@
 """The `sfm` command, run as users run it."""
 
 import json
+import math
 import re
 import subprocess
 import sys
@@ -426,3 +427,55 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_work(capsys, tmp
     assert err.count('\n') == 1 and 'Traceback' not in err, err
     assert err.startswith('sfm: error: --') and bad in err, err
     assert not (tmp_path / 'absent').exists()
+
+
+# -- units on the command line --------------------------------------------------------
+
+@pytest.mark.parametrize('with_units, in_si', [
+    (['force', '--pressure', '3bar', '--length', '95mm'],
+     ['force', '--pressure', '300000', '--length', '0.095']),
+    (['force', '--pressure', '300kPa', '--length', '9.5cm'],
+     ['force', '--pressure', '3e5', '--length', '0.095']),
+    (['pressure', '--force', '0.15kN', '--length', '95mm', '--max-pressure', '5bar'],
+     ['pressure', '--force', '150', '--length', '0.095', '--max-pressure', '5e5']),
+    (['joint', 'forward', '--angle', '10deg', '--flexor-pressure', '2bar',
+      '--extensor-pressure', '1bar'],
+     ['joint', 'forward', '--angle', str(math.radians(10)), '--flexor-pressure', '2e5',
+      '--extensor-pressure', '1e5']),
+    (['force', '--pressure', '-0.5bar', '--length', '0.1'],
+     ['force', '--pressure', '-5e4', '--length', '0.1']),
+])
+def test_values_may_carry_their_units(capsys, with_units, in_si):
+    first = run_json(capsys, *with_units, '--json')
+    assert first == run_json(capsys, *in_si, '--json')
+
+
+def test_grids_may_carry_their_units(capsys):
+    out = run_json(capsys, 'characteristic', '--pressures', '1bar:4bar:4',
+                   '--contractions', '0,5%,10%', '--json')
+    assert out == run_json(capsys, 'characteristic', '--pressures', '1e5,2e5,3e5,4e5',
+                           '--contractions', '0,0.05,0.1', '--json')
+
+
+def test_an_unknown_unit_is_refused_with_the_known_ones(capsys):
+    assert_exit = pytest.raises(SystemExit)
+    with assert_exit as exit_info:
+        main(['force', '--pressure', '3furlong', '--length', '0.095'])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "unknown unit 'furlong'" in err and 'bar' in err and 'Traceback' not in err
+
+
+def test_a_bare_pressure_of_a_few_pascal_gets_a_hint():
+    # `--pressure 3` is 3 Pa: almost always 3 bar without its unit (run as a process:
+    # the hint is the command's log, on its stderr)
+    def stderr(*pressure):
+        result = subprocess.run([sys.executable, '-m', 'sfm_core.cli', 'force', *pressure,
+                                 '--length', '0.095'], capture_output=True, text=True)
+        assert result.returncode == 0, result.stderr
+        return result.stderr
+    err = stderr('--pressure', '3')
+    assert 'hint: 3 is read as 3 Pa' in err and '3bar = 300000 Pa' in err
+    assert err.count('\n') == 1
+    for quiet in (['--pressure', '0'], ['--pressure', '3e5'], ['--pressure', '3bar']):
+        assert 'hint' not in stderr(*quiet)
