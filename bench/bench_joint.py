@@ -19,6 +19,8 @@ from scipy.optimize import fsolve
 
 from sfm_core.joint import joint_forward, joint_inverse, load_joint
 
+import report
+
 
 def fsolve_inverse(joint, angle, torque, stiffness):
     """The two pressures [Pa] by fsolve of the joint's two equations, and if it converged."""
@@ -87,6 +89,16 @@ def main():
           f'round trip {error:.1e} N m')
     print(f'baseline: fsolve {fsolve_time * 1e6:.1f} us/angle, converged {sum(converged)}; '
           f'fsolve / inverse {fsolve_time / array_time:.1f}x')
+    report.record('bench_joint', [
+        (f'joint inverse at ({angle} rad, {torque} N m, {stiffness} N m/rad)',
+         f'{statistics.median(ours) * 1e6:.1f} us',
+         f'fsolve {statistics.median(theirs) * 1e6:.1f} us',
+         f'{statistics.median(ratios):.1f}x', '>= 10x'),
+        (f'joint inverse over {angles.size} reachable targets, solved {int(good.sum())}',
+         f'{array_time * 1e6:.1f} us an angle',
+         f'fsolve {fsolve_time * 1e6:.1f} us, converged {sum(converged)}',
+         f'{fsolve_time / array_time:.1f}x', ''),
+    ])
 
 
 if __name__ == '__main__':

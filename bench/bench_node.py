@@ -39,16 +39,24 @@ from sfm_muscle.msg import JointTarget  # noqa: E402
 from sfm_muscle.srv import InversePressure  # noqa: E402
 from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS  # noqa: E402
 
+import report  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 AMBIENT = 101325.0
 LENGTH = 0.095
 ANGLE = 0.1
 
 
-def start(command, namespace):
+#: The nodes' arguments: the length or angle is sent once before a stream of targets,
+#: which would otherwise go stale after input_timeout and stop the commands (the bench
+#: times the path of a message, not the staleness rule)
+NODE_ARGUMENTS = ('-p', 'input_timeout:=3600.0')
+
+
+def start(command, namespace, *ros_args):
     """Start a node process in ``namespace``, in its own process group."""
     return subprocess.Popen([sys.executable, *command, '--ros-args', '-r',
-                             f'__ns:={namespace}'], start_new_session=True,
+                             f'__ns:={namespace}', *ros_args], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
@@ -154,7 +162,7 @@ def main():
                           ('muscle_node', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' /
                                                'muscle_node')])):
         namespace = f'/bench_{name}'
-        process = start(command, namespace)
+        process = start(command, namespace, *(() if name == 'relay' else NODE_ARGUMENTS))
         driver = Driver(namespace)
         try:
             length_pub = driver.create_publisher(Float64, f'{namespace}/length', OUTPUT_QOS)
@@ -202,6 +210,20 @@ def main():
     (m50, m99), _ = results['muscle_node'][1]
     print(f'joint_node target / muscle_node feed-forward: p50 x{j50 / m50:.2f}, '
           f'p99 x{j99 / m99:.2f} (target <= 1.2)')
+    rows = []
+    for index, name in ((0, 'pressure -> force'), (1, 'force_target -> pressure_command')):
+        (m50, m99), m_lost = results['muscle_node'][index]
+        (r50, r99), r_lost = results['relay'][index]
+        rows.append((f'muscle_node {name}, {count} messages at {args.rate:g} Hz, p50 / p99',
+                     f'{m50:.3f} / {m99:.3f} ms, lost {m_lost}',
+                     f'bare relay {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
+                     f'{m50 / r50:.2f}x / {m99 / r99:.2f}x', '<= 1.3x'))
+    (m50, m99), _ = results['muscle_node'][1]
+    rows.append(('joint_node target -> flexor command, p50 / p99',
+                 f'{j50:.3f} / {j99:.3f} ms, lost {j_lost}',
+                 f'muscle_node feed-forward {m50:.3f} / {m99:.3f} ms',
+                 f'{j50 / m50:.2f}x / {j99 / m99:.2f}x', '<= 1.2x'))
+    report.record('bench_node', rows)
 
 
 def joint_stream(count, rate):
@@ -213,7 +235,7 @@ def joint_stream(count, rate):
                 for t in torques]
     namespace = '/bench_joint'
     process = start([str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'joint_node')],
-                    namespace)
+                    namespace, *NODE_ARGUMENTS)
     driver = Driver(namespace)
     try:
         angle_pub = driver.create_publisher(JointState, f'{namespace}/joint_states',

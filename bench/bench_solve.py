@@ -29,6 +29,8 @@ from scipy.optimize import fsolve
 from sfm_core import compiled, kernel, load_parameters, solve_force, solve_pressure
 from sfm_core.equilibrium import paper_terms
 
+import report
+
 
 def mean_time(call, repeat):
     """The mean time of ``repeat`` calls [s]."""
@@ -221,6 +223,25 @@ def main():
           f'{apart_faults} page faults a batch')
     print(f'first array solve of a process: {compile_time:.2f} s compiling, '
           f'{cached_time:.2f} s from the cache (target < 10 s)')
+
+    def short(values, scale=1e6, unit='us'):
+        return f'{statistics.median(values) * scale:.3g} {unit}'
+
+    batch_ratio = statistics.median(warm['bisection']) / statistics.median(warm['batch'])
+    report.record('bench_solve', [
+        (f'scalar forward at (3 bar, 95 mm), {kind}', short(forward), 'naive fsolve '
+         + short(baseline), f'{statistics.median(ratios):.1f}x', '>= 15x'),
+        ('scalar inverse', short(inverse), 'forward ' + short(forward),
+         f'{inverse_ratio:.2f}x', '<= 2x'),
+        ('forward kernel, plain Python', short(samples['plain']),
+         f'{kind} ' + short(samples['kernel']), f'{plain_ratio:.2f}x', ''),
+        ('batch forward, 10^6 points, a point, back to back', short(warm['batch']),
+         'numpy bisection ' + short(warm['bisection']), f'{batch_ratio:.1f}x', '>= 25x'),
+        ('batch, each alone in fresh processes', short(apart['batch']),
+         'numpy bisection ' + short(apart['bisection']), f'{ratio:.1f}x', ''),
+        ('first array solve, compiling / cached', f'{compile_time:.2f} s',
+         f'cached {cached_time:.2f} s', '', '< 10 s'),
+    ])
 
 
 if __name__ == '__main__':

@@ -126,7 +126,7 @@ def _publish(client: Client, args, pressures) -> None:
                 'force': forces[-1] if forces else None})
 
 
-def _target(client: Client, args) -> None:
+def _target(client: Client, args) -> int:
     target_pub = client.create_publisher(Float64, client.topic('force_target'), OUTPUT_QOS)
     commands = []
     client.create_subscription(FluidPressure, client.topic('pressure_command'),
@@ -140,8 +140,13 @@ def _target(client: Client, args) -> None:
     command = commands[0] if commands else None
     gauge = None if command is None else (
         command - args.ambient if args.reference == 'absolute' else command)
-    _print({'force_target': args.force, 'pressure_command': command,
-            'reference': args.reference, 'gauge_pressure': gauge})
+    answer = {'force_target': args.force, 'pressure_command': command,
+              'reference': args.reference, 'gauge_pressure': gauge}
+    if command is None:
+        answer['message'] = ('no command came: the node sends none for an unreachable '
+                             'target, or without a fresh length (its /diagnostics say why)')
+    _print(answer)
+    return 0 if command is not None else 3
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -209,7 +214,8 @@ def main(argv=None) -> int:
     """Run one client command against the node.
 
     Exit 1 when the node cannot be reached, 3 when it answers a service call with
-    ``success: false`` (the answer is printed all the same), else 0.
+    ``success: false`` or a target with no command (the answer is printed all the
+    same), else 0.
     """
     args = _parser().parse_args(argv)
     rclpy.init()
@@ -229,7 +235,7 @@ def main(argv=None) -> int:
             _publish(client, args, [args.start + (args.stop - args.start) * i / (steps - 1)
                                     for i in range(steps)])
         else:
-            _target(client, args)
+            return _target(client, args)
     except KeyboardInterrupt:
         pass
     except TimeoutError as error:

@@ -1,5 +1,6 @@
 """The README's commands for pip users, run as they are written there."""
 
+import json
 import os
 import re
 import subprocess
@@ -62,3 +63,40 @@ def test_the_colcon_route_builds_and_sources_the_workspace(tmp_path):
     # the interpreter it was built for, started with the stop signals blocked
     assert executable.read_text().splitlines()[0] == (
         f'#!/usr/bin/env -S --block-signal=INT,TERM {VENV}/bin/python')
+
+
+# -- the README's tour, each block as pasted into the second terminal ------------------
+
+def tour(name: str) -> str:
+    """Run a tour block as the second terminal runs it: the environment activated."""
+    return run_block(name, PATH=f'{VENV / "bin"}:{os.environ["PATH"]}')
+
+
+def test_the_tour_of_the_command_line():
+    output = tour('cli')
+    for fragment in ('1859.574855 N', '68959.13497 Pa', '1680 N', 'branch  straight',
+                     '0.08616315434 m', '"status": "ok"'):
+        assert fragment in output, fragment
+
+
+def test_the_tour_of_the_joint():
+    output = tour('joint')
+    assert '101149.5514 Pa' in output and '67462.88632 Pa' in output
+    assert '15.8583772 N m' in output and '672 N m/rad' in output   # the passive stop
+
+
+def test_the_tour_of_the_design_tool(tmp_path):
+    output = tour('design')
+    assert 'F at 4 bar [N]' in output and 'Calibration on 13 rows' in output
+    assert 'usage: sfm' in output
+
+
+def test_the_tour_of_the_node(muscle_node):
+    # the node as scripts/run serves it (namespace /muscle, the prototype)
+    lines = [json.loads(line) for line in tour('node').splitlines() if line.startswith('{')]
+    forces = [line['data'] for line in lines if set(line) == {'data'}]
+    assert len(forces) == 3 and all(f == pytest.approx(1859.5748548907684) for f in forces)
+    inverse = next(line for line in lines if 'pressure' in line and 'success' in line)
+    assert inverse['success'] and inverse['pressure'] == pytest.approx(68959.13497, rel=1e-9)
+    target = next(line for line in lines if 'force_target' in line)
+    assert target['gauge_pressure'] > 0 and target['reference'] == 'absolute'
