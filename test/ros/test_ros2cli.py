@@ -1,0 +1,148 @@
+"""The README's ROS commands, run through the real ros2 command line as users type them.
+
+ros2cli, launch and launch_ros are not on PyPI: the workplace's shared/ros2cli holds
+their Jazzy sources and a build script, which this module runs once (into
+.venv/ros2cli/, reused while it is there). Where that folder is absent (a clone outside
+this workplace), or the clone has no .venv/ to build it over, the tests skip, saying
+why. The numbers the commands print are checked against the core.
+"""
+
+import os
+import re
+import signal
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from sfm_core import load_parameters, solve_force, solve_pressure
+from sfm_core.joint import joint_inverse, load_joint
+from rostest_support import ROOT, TIMEOUT
+
+SHARED = Path(os.environ.get('SFM_SHARED', ROOT.parent / 'shared'))
+SOURCES = SHARED / 'ros2cli'
+BUILT = ROOT / '.venv' / 'ros2cli'
+
+
+@pytest.fixture(scope='module')
+def ros2(ros_context):
+    """A runner of ros2 commands in a shell set up by shared/ros2cli/env.sh."""
+    if not (SOURCES / 'build.sh').exists():
+        pytest.skip(f'no ros2 command line sources at {SOURCES} (the workplace\'s '
+                    'shared/ros2cli): the real-CLI tests need them')
+    if not (ROOT / '.venv' / 'bin' / 'python').exists():
+        pytest.skip(f'no .venv/ in {ROOT}: shared/ros2cli builds over scripts/setup\'s')
+    build = subprocess.run(['bash', str(SOURCES / 'build.sh'), str(BUILT), str(ROOT)],
+                           capture_output=True, text=True, timeout=900)
+    assert build.returncode == 0, build.stdout + build.stderr
+    setup = (f'ROS2CLI={BUILT} SFM_CHECKOUT={ROOT} source {SOURCES / "env.sh"}\n')
+    # a fresh shell's environment: the wheels' bootstrap of this process (its
+    # LD_LIBRARY_PATH, and the mark that it ran) would stop the CLI's own
+    environment = {k: v for k, v in os.environ.items()
+                   if k not in ('VIRTUAL_ENV', 'PYTHONPATH', 'AMENT_PREFIX_PATH',
+                                'LD_LIBRARY_PATH', '_ROS_WHEELS_BOOTSTRAP_COMPLETE')}
+
+    def run(command, check=True, timeout=60):
+        result = subprocess.run(['bash', '-c', setup + command], capture_output=True,
+                                text=True, env=environment, timeout=timeout, cwd=ROOT)
+        if check:
+            assert result.returncode == 0, f'{command}:\n{result.stdout}\n{result.stderr}'
+        return result
+
+    def start(command):
+        return subprocess.Popen(['bash', '-c', setup + 'exec ' + command],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                env=environment, cwd=ROOT, start_new_session=True)
+    run.start = start
+    return run
+
+
+def stop(process):
+    """SIGINT to the launch's group, as Ctrl-C does; its exit code and output."""
+    os.killpg(process.pid, signal.SIGINT)
+    try:
+        output, _ = process.communicate(timeout=TIMEOUT)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        output, _ = process.communicate()
+    return process.returncode, output
+
+
+def field(output: str, name: str) -> float:
+    """A float field ``name=...`` of a response ros2 service call printed."""
+    match = re.search(rf'\b{name}=([-+0-9.eE]+|nan|inf)', output)
+    assert match, f'no {name} in {output}'
+    return float(match.group(1))
+
+
+def test_interface_show(ros2):
+    output = ros2('ros2 interface show sfm_muscle/srv/InversePressure').stdout
+    assert 'float64 force' in output and 'MuscleState state' in output
+    assert 'string branch' in ros2('ros2 interface show sfm_muscle/msg/MuscleState').stdout
+
+
+def test_the_muscle_node_launched_as_the_readme_says(ros2, probe):
+    muscle = load_parameters()
+    launch = ros2.start('ros2 launch sfm_muscle muscle.launch.py namespace:=cli_muscle '
+                        f'params_file:={ROOT / "config" / "prototype.yaml"}')
+    try:
+        probe.wait_for(lambda: probe.count_publishers('/cli_muscle/force') > 0,
+                       'the launched node to publish force')
+        call = ros2('ros2 service call /cli_muscle/inverse_pressure '
+                    'sfm_muscle/srv/InversePressure "{force: 150.0, length: 0.095}"').stdout
+        assert 'success=True' in call
+        assert field(call, 'pressure') == solve_pressure(muscle, 150.0, 0.095).pressure
+        call = ros2('ros2 service call /cli_muscle/predict_force sfm_muscle/srv/PredictForce '
+                    '"{pressure: 0.0, length: 0.101}"').stdout     # the straight tube
+        assert field(call, 'force') == solve_force(muscle, 0.0, 0.101).force
+        assert "branch='straight'" in call
+        refused = ros2('ros2 service call /cli_muscle/inverse_pressure '
+                       'sfm_muscle/srv/InversePressure "{force: -1.0, length: 0.095}"').stdout
+        assert 'success=False' in refused and "status_label='invalid_input'" in refused
+        # topics: echo the force while pressure and length are published
+        echo = ros2.start('ros2 topic echo --once /cli_muscle/force std_msgs/msg/Float64')
+        probe.wait_for(lambda: probe.count_subscribers('/cli_muscle/force') > 0,
+                       'ros2 topic echo to subscribe')
+        ros2('ros2 topic pub --times 5 -r 10 /cli_muscle/length std_msgs/msg/Float64 '
+             '"{data: 0.095}"')
+        ros2('ros2 topic pub --times 5 -r 10 /cli_muscle/pressure '
+             'sensor_msgs/msg/FluidPressure "{fluid_pressure: 401325.0}"')
+        output, _ = echo.communicate(timeout=TIMEOUT)
+        assert float(re.search(r'data: ([-+0-9.eE]+)', output).group(1)) == pytest.approx(
+            solve_force(muscle, 3e5, 0.095).force, rel=1e-12)
+        # parameters: one the core refuses, one it takes
+        bad = ros2('ros2 param set /cli_muscle/muscle_node end_cap_radius 0.005',
+                   check=False)
+        assert 'Setting parameter failed' in bad.stdout + bad.stderr
+        assert 'smaller than' in bad.stdout + bad.stderr
+        good = ros2('ros2 param set /cli_muscle/muscle_node fibre_count 16').stdout
+        assert 'Set parameter successful' in good
+        call = ros2('ros2 service call /cli_muscle/predict_force sfm_muscle/srv/PredictForce '
+                    '"{pressure: 300000.0, length: 0.095}"').stdout
+        assert field(call, 'force') == solve_force(muscle.replace(fibre_count=16), 3e5,
+                                                   0.095).force
+    finally:
+        code, output = stop(launch)
+    assert code == 0 and 'Traceback' not in output, output
+
+
+def test_the_joint_node_launched_as_the_readme_says(ros2, probe):
+    joint = load_joint()
+    launch = ros2.start('ros2 launch sfm_muscle joint.launch.py namespace:=cli_joint')
+    try:
+        probe.wait_for(lambda: probe.count_publishers('/cli_joint/torque') > 0,
+                       'the launched joint node to publish torque')
+        call = ros2('ros2 service call /cli_joint/joint_pressures '
+                    'sfm_muscle/srv/JointPressures '
+                    '"{angle: 0.1, torque: 2.0, stiffness: 20.0}"').stdout
+        expected = joint_inverse(joint, 0.1, 2.0, 20.0)
+        assert 'success=True' in call
+        assert field(call, 'flexor_pressure') == expected.flexor_pressure
+        assert field(call, 'extensor_pressure') == expected.extensor_pressure
+        call = ros2('ros2 service call /cli_joint/joint_pressures '
+                    'sfm_muscle/srv/JointPressures '
+                    '"{angle: 0.1, torque: .inf, stiffness: 20.0}"', check=False).stdout
+        assert 'success=False' in call and 'torque = inf N m' in call
+    finally:
+        code, output = stop(launch)
+    assert code == 0 and 'Traceback' not in output, output
