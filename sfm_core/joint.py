@@ -356,8 +356,10 @@ def joint_inverse(joint: JointParameters, angle, torque, stiffness_target) -> Jo
             least.stiffness, stiffness_target, stiffness_target, stiffness_floor):
         return least
     span = _torque_span(joint, angle)
-    if span is None:
-        return _unusable(joint, angle, Status.UNREACHABLE)
+    if isinstance(span, Status):
+        # no pressures give a state here (a muscle beyond its fibres' reach, or with no
+        # equilibrium at the bound): nothing is reachable, and that is the reason
+        return _unusable(joint, angle, span)
     low_torque, high_torque = span
     # a hair inside the span: at its very ends one pull is a muscle's strongest, which an
     # inverse solve may round past
@@ -449,7 +451,7 @@ def reachable_region(joint: JointParameters, angle: float, count: int = 21,
     if count < 2 or samples < 2:
         raise ValueError(f'count = {count}, samples = {samples}: expected both >= 2')
     span = _torque_span(joint, angle)
-    if span is None:
+    if isinstance(span, Status):
         empty = np.array([])
         return ReachableRegion(angle, empty, empty, empty)
     # the span's ends a hair inside: at the ends themselves one pull is the strongest
@@ -576,20 +578,21 @@ def _series_strain_angle(c, length: float, strain: float) -> float:
 
 
 def _pull_spans(joint, angle):
-    """Each muscle's ``(least, most)`` pull [N] over the pressures it is given, or None.
+    """Each muscle's ``(least, most)`` pull [N] over the pressures it is given.
 
     The least is 0 where the muscle is not stretched, and :func:`_weakest_pressure`'s
     pull where it is; the most its pull at the highest usable pressure (0 for a muscle
-    slack up to it) or at 0 Pa, whichever is more. None where a muscle's pull is not
-    known there (no equilibrium).
+    slack up to it) or at 0 Pa, whichever is more. Where a muscle's pull is not known
+    there (no equilibrium, fibres beyond their reach), that muscle's status instead.
     """
     spans = []
     for params, length in zip((joint.flexor, joint.extensor), joint.lengths(angle)):
         pulls = [_pull(params, solve_force(params, pressure, length)) for pressure in (
             _weakest_pressure(params, length, joint.max_pressure), 0.0,
             _strongest_pressure(params, length, joint.max_pressure))]
-        if not all(pull.record.status.pull_known for pull in pulls):
-            return None
+        for pull in pulls:
+            if not pull.record.status.pull_known:
+                return pull.record.status
         # (a stretched muscle's passive pull, at 0 Pa, may be more than at the bound)
         spans.append((pulls[0].force, max(pulls[1].force, pulls[2].force)))
     return spans
@@ -636,11 +639,12 @@ def _weakest_pressure(params: MuscleParameters, length: float, bound: float) -> 
 def _torque_span(joint, angle):
     """``(lowest, highest)`` torque [N m] pressures in [0, bound] give at ``angle``.
 
-    The extensor's most pull against the flexor's least, and the other way round.
+    The extensor's most pull against the flexor's least, and the other way round; or the
+    Status of a muscle whose pull is not known there (:func:`_pull_spans`).
     """
     spans = _pull_spans(joint, angle)
-    if spans is None:
-        return None
+    if isinstance(spans, Status):
+        return spans
     (least1, most1), (least2, most2) = spans
     r = joint.pulley_radius
     return r * (least1 - most2), r * (most1 - least2)

@@ -315,9 +315,10 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float,
                        phi: float) -> tuple[float, float]:
     """``(dF/dl, dF/dp)`` at an equilibrium angle, NaN where there is none.
 
-    At phi = 0 that is the straight tube's, where it is stretched (below p*).
+    At phi = 0 that is the straight tube's, where it is stretched (below p*, or a hair
+    above it where the barrel's angle rounds to 0).
     """
-    if phi == 0.0 and length > c.initial_length and pressure <= c.inflation_pressure:
+    if phi == 0.0 and length > c.initial_length:
         return straight_sensitivities(c)
     if not 0.0 < phi <= _HALF_PI:
         return _NAN, _NAN

@@ -272,3 +272,13 @@ def test_nearest_reachable_targets_are_finite_and_reached(joint):
                                     state.reachable_stiffness)
             assert nearest.status.pulls, (angle, torque, stiffness_target, nearest.status)
     assert unreachable > 100
+
+
+def test_where_a_muscle_is_past_its_fibres_reach_nothing_is_reachable_and_it_says_why(
+        prototype):
+    # at -0.7 rad the flexor would be 104 mm long, past l0 (1 + 2 %): no pressure helps
+    wide = JointParameters(0.02, prototype, prototype, 0.09, 0.09, -0.7, 0.7, 4 * BAR)
+    for state in (joint_inverse(wide, -0.7, 1.0, 50.0), least_co_contraction(wide, -0.7, 1.0)):
+        assert state.status is Status.FIBRE_LIMIT, state.status
+    assert joint_forward(wide, -0.7, 0.0, 0.0).status is Status.FIBRE_LIMIT
+    assert reachable_region(wide, -0.7).torque.size == 0

@@ -222,3 +222,13 @@ def test_free_contraction_at_3_bar_has_no_equilibrium(prototype):
         record = solve_length(prototype, 3e5, load)
         assert record.status is Status.UNREACHABLE and math.isnan(record.length)
     assert solve_length(prototype, 3e5, 500.0).force == pytest.approx(500.0, rel=1e-12)
+
+
+def test_a_barrel_whose_angle_rounds_to_0_has_the_straight_tubes_stiffness(prototype):
+    # r0 = ri puts p* at 0 Pa: a subnormal pressure above it opens a barrel whose angle
+    # rounds to 0, the straight tube to double precision (found by a hostile pass)
+    muscle = prototype.replace(end_cap_radius=prototype.chamber_radius)
+    record = solve_force(muscle, 5e-324, 0.10001)
+    assert record.status is Status.OK and record.phi == 0.0
+    assert stiffness(muscle, record) == pytest.approx(
+        (12 * 14000.0 / 0.1, -math.pi * 0.006 ** 2), rel=1e-12)
