@@ -37,6 +37,14 @@ def stretched(rng, muscle):
     return muscle.initial_length * (1.0 + strain)
 
 
+def stretched_muscles(seed, count=300):
+    """``(rng, muscle, length)``: seeded random muscles, each stretched at random."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        muscle = draw_muscle(rng)
+        yield rng, muscle, stretched(rng, muscle)
+
+
 def test_the_prototype_stretched_1_percent_pulls_1680_n_at_0_pa(prototype):
     record = solve_force(prototype, 0.0, 0.101)
     assert record.status is Status.OK and record.phi == 0.0
@@ -64,10 +72,7 @@ def test_not_stretched_below_p_star_the_fibres_stay_slack(prototype):
 
 @pytest.mark.parametrize('seed', range(3))
 def test_straight_pull_over_random_muscles_scalar_and_array(seed):
-    rng = np.random.default_rng(300 + seed)
-    for _ in range(300):
-        muscle = draw_muscle(rng)
-        length = stretched(rng, muscle)
+    for rng, muscle, length in stretched_muscles(300 + seed):
         pressure = float(rng.choice([0.0, 1.0, float(rng.random())])) * muscle.inflation_pressure
         record = solve_force(muscle, pressure, length)
         expected, scale = passive_pull(muscle, pressure, length)
@@ -86,11 +91,8 @@ def test_straight_pull_over_random_muscles_scalar_and_array(seed):
 @pytest.mark.parametrize('seed', range(3))
 def test_inverse_finds_straight_targets_at_the_caps_pressure(seed):
     # a pull the straight tube gives at p <= p* is found there: p = (N T - F) / (pi r0^2)
-    rng = np.random.default_rng(400 + seed)
     checked = 0
-    for _ in range(300):
-        muscle = draw_muscle(rng)
-        length = stretched(rng, muscle)
+    for rng, muscle, length in stretched_muscles(400 + seed):
         pressure = float(rng.random()) * muscle.inflation_pressure
         target, scale = passive_pull(muscle, pressure, length)
         if not target > 0.0:
@@ -114,13 +116,10 @@ def test_inverse_finds_straight_targets_at_the_caps_pressure(seed):
 def test_force_is_continuous_across_p_star_and_so_is_its_length_stiffness(seed):
     # the bulged branch starts where the straight one ends: as phi -> 0 its force and
     # dF/dl tend to the straight tube's at p* (dF/dp jumps: see the next test). The
-    # approach can be
-    # steep (a stiff rubber on weak fibres): the limit is taken at phi = 1e-14.
-    rng = np.random.default_rng(500 + seed)
+    # approach can be steep (a stiff rubber on weak fibres): the limit is taken at
+    # phi = 1e-14.
     checked = 0
-    for _ in range(300):
-        muscle = draw_muscle(rng)
-        length = stretched(rng, muscle)
+    for _, muscle, length in stretched_muscles(500 + seed):
         p_star = muscle.inflation_pressure
         straight = solve_force(muscle, p_star, length)
         bulged = equilibrium_at(muscle, length, 1e-14)
