@@ -11,7 +11,8 @@ equations (4)-(8), and the solves built on them.
 """
 
 from .params import (PARAMETER_SPECS, MuscleParameters, ParameterSpec, dump_parameters,
-                     load_parameters, prototype_file)
+                     prototype_file)
+from .parameter_file import load_parameters
 from .length import solve_length
 from .results import Equilibrium, Status, Stiffness
 from .solve import (DEFAULT_MAX_PRESSURE, solve_force, solve_pressure, stiffness,

@@ -31,8 +31,8 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from .params import (PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_parameters,
-                     load_parameters)
+from .params import PARAMETER_SPECS, SPECS_BY_NAME, MuscleParameters, dump_parameters
+from .parameter_file import load_parameters
 from .results import Equilibrium, Status, input_error
 from .length import solve_length
 from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_pressure

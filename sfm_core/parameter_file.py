@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 import yaml
 
 from .params import (PARAMETER_SPECS, MuscleParameters, RosYamlLoader, file_type_error,
-                     flattened, spec_types)
+                     flattened, prototype_file, spec_types)
 
 
 class ParameterFileError(ValueError):
@@ -238,3 +238,26 @@ def _muscle(values: Mapping[str, Any]) -> MuscleParameters:
 #: The muscle node's file (``/**/muscle_node: ros__parameters:``): config/prototype.yaml.
 MUSCLE_FILE = FileSchema('muscle_node', spec_types(PARAMETER_SPECS), MUSCLE_NODE_SETTINGS,
                          _muscle)
+
+
+def load_parameters(path: str | Path | None = None) -> MuscleParameters:
+    """Load parameters from a ROS 2 parameter file (``/**/muscle_node: ros__parameters:``).
+
+    Judged by the muscle node's own rule (this module's): a file loaded here starts the
+    node too, and one the node refuses is refused here with the same message. Its node
+    settings (``pressure_reference``, ``input_timeout``, ...) are checked and left to
+    the node.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The YAML file; the prototype's file when omitted.
+
+    Raises
+    ------
+    ValueError
+        (:class:`ParameterFileError`) If the file cannot be read or parsed, lacks or
+        misnames a parameter, or holds an invalid value: the message names the file, the
+        key and the problem.
+    """
+    return load_file(prototype_file() if path is None else path, MUSCLE_FILE)

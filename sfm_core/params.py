@@ -354,30 +354,6 @@ def check_file_types(values: Mapping[str, Any], types: Mapping[str, type]) -> No
             raise ValueError(error)
 
 
-def load_parameters(path: str | Path | None = None) -> MuscleParameters:
-    """Load parameters from a ROS 2 parameter file (``/**/muscle_node: ros__parameters:``).
-
-    Judged by the muscle node's own rule (:mod:`sfm_core.parameter_file`): a file loaded
-    here starts the node too, and one the node refuses is refused here with the same
-    message. Its node settings (``pressure_reference``, ``input_timeout``, ...) are
-    checked and left to the node.
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        The YAML file; the prototype's file when omitted.
-
-    Raises
-    ------
-    ValueError
-        (:class:`~sfm_core.parameter_file.ParameterFileError`) If the file cannot be read
-        or parsed, lacks or misnames a parameter, or holds an invalid value: the message
-        names the file, the key and the problem.
-    """
-    from .parameter_file import MUSCLE_FILE, load_file
-    return load_file(prototype_file() if path is None else path, MUSCLE_FILE)
-
-
 def parse_value(text: str) -> Any:
     """A parameter value written as in a YAML file or a ``-p name:=value`` argument."""
     return yaml.load(text, Loader=RosYamlLoader)
