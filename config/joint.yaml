@@ -1,8 +1,8 @@
 # The prototype antagonistic joint: two prototype muscles (config/prototype.yaml) on a
 # 20 mm pulley, each 90 mm long (10 % contracted) at angle 0. Over +-30 degrees each
-# goes from 20.5 % contraction to 0.5 % stretch. Past +-0.5 rad (28.6 degrees) one is
+# goes from 20.5 % contraction to 0.47 % stretch. Past +-0.5 rad (28.6 degrees) one is
 # longer than its rest length l0 and its taut fibres pull at 0 Pa (the straight tube,
-# N Ef Af (l / l0 - 1): 840 N, 16.8 N m, at the range's ends), a stiff passive stop of
+# N Ef Af (l / l0 - 1): 793 N, 15.86 N m, at the range's ends), a stiff passive stop of
 # r^2 N Ef Af / l0 = 672 N m/rad; at the stretched end, pressures above about 2.5 bar
 # take the fibres past their 2 % limit (fibre_limit).
 # SI units; angles in rad (positive in flexion). The core reads it without ROS
