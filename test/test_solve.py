@@ -141,8 +141,9 @@ def test_taut_but_pushing_is_no_pull_and_still_an_exact_equilibrium(
 def test_the_stored_references_are_the_40_digit_solves(prototype, reference):
     # the digits test/data holds are what mpmath gives for them today
     import json
-    from conftest import STORED
-    for row in json.loads(STORED.read_text())['solves']:
+    from pathlib import Path
+    stored = Path(__file__).with_name('data') / 'prototype_40_digits.json'
+    for row in json.loads(stored.read_text())['solves']:
         exact = reference(prototype, row['pressure'], row['length'], row['phi'])
         for name in FIELDS:
             assert exact[name] == pytest.approx(row[name], rel=1e-15, abs=1e-300), name
