@@ -1,0 +1,145 @@
+"""The chamber in time and the valves: against finite differences, ISO 6358-1, invariants."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from sfm_core import Status, solve_force
+from sfm_core.chamber import (AIR_GAS_CONSTANT, ROOM_TEMPERATURE, air_mass, pressure_rate,
+                              volume_slopes)
+from sfm_core.valves import (REFERENCE_DENSITY, REFERENCE_TEMPERATURE, conductance,
+                             flow_valve_mass_flow, mass_flow)
+
+from test_fuzz import draw_muscle
+
+AMBIENT = 101325.0
+VALVE = conductance(2e-8, 0.3, 0.5)          # ~ a small proportional valve
+
+
+@pytest.mark.parametrize('seed', range(2))
+def test_volume_slopes_are_the_volumes_derivatives_on_both_branches(seed, prototype):
+    rng = np.random.default_rng(700 + seed)
+    cases = [(prototype, p, l) for p, l in (
+        (3e5, 0.095), (2e4, 0.101), (0.0, 0.101), (5e3, 0.1015), (1e5, 0.085))]
+    for _ in range(200):
+        muscle = draw_muscle(rng)
+        p_star = muscle.inflation_pressure
+        cases.append((muscle, float(rng.choice([0.3, 3.0, 30.0])) * p_star + 1.0,
+                      muscle.initial_length * float(rng.uniform(0.85, 1.01))))
+    checked = 0
+    for muscle, pressure, length in cases:
+        record = solve_force(muscle, pressure, length)
+        if record.status not in (Status.OK, Status.STRAIN_LIMIT, Status.NO_PULL):
+            continue
+        slopes = volume_slopes(muscle, record)
+        h_p, h_l = 1e-6 * max(pressure, 1.0), 1e-7 * length
+        near = [solve_force(muscle, pressure + s * h_p, length) for s in (-1, 1)]
+        along = [solve_force(muscle, pressure, length + s * h_l) for s in (-1, 1)]
+        neighbours = near + along
+        if any((r.phi == 0) != (record.phi == 0) for r in neighbours) or not all(
+                r.status.has_equilibrium for r in neighbours):
+            continue                   # a difference across the branches' seam
+        per_pressure = (near[1].volume - near[0].volume) / (2 * h_p)
+        per_length = (along[1].volume - along[0].volume) / (2 * h_l)
+        scale = record.volume
+        assert slopes.per_pressure == pytest.approx(per_pressure, rel=1e-5,
+                                                    abs=1e-9 * scale / h_p), record
+        assert slopes.per_length == pytest.approx(per_length, rel=1e-5,
+                                                  abs=1e-9 * scale / h_l), record
+        checked += 1
+    assert checked > 30
+
+
+def iso6358(c, b, m, p1, p2, t1=REFERENCE_TEMPERATURE):
+    """ISO 6358-1's mass flow written out for the test, p1 >= p2."""
+    choked = c * REFERENCE_DENSITY * p1 * math.sqrt(REFERENCE_TEMPERATURE / t1)
+    ratio = p2 / p1
+    return choked if ratio <= b else choked * (1 - ((ratio - b) / (1 - b)) ** 2) ** m
+
+
+@pytest.mark.parametrize('ratio', np.linspace(0.0, 0.95, 20))
+def test_the_valve_flows_as_iso_6358_says_both_ways(ratio):
+    upstream = 6e5
+    forward = mass_flow(VALVE, upstream, ratio * upstream, 300.0)
+    assert forward == pytest.approx(iso6358(2e-8, 0.3, 0.5, upstream, ratio * upstream,
+                                            300.0), rel=1e-14)
+    assert mass_flow(VALVE, ratio * upstream, upstream, 300.0) == -forward
+    if ratio <= 0.3:
+        assert forward == pytest.approx(2e-8 * REFERENCE_DENSITY * upstream
+                                        * math.sqrt(REFERENCE_TEMPERATURE / 300.0))
+
+
+def test_no_flow_at_equal_pressures_and_a_continuous_flow_at_the_critical_ratio():
+    assert mass_flow(VALVE, 3e5, 3e5) == 0.0
+    just = [mass_flow(VALVE, 1e5, 1e5 * (0.3 + d)) for d in (-1e-12, 1e-12)]
+    assert just[0] == pytest.approx(just[1], rel=1e-9)
+
+
+def test_the_flow_valve_feeds_holds_and_vents():
+    supply, exhaust, chamber = 7e5, AMBIENT, 3e5
+    assert flow_valve_mass_flow(VALVE, 1.0, supply, chamber, exhaust) == mass_flow(
+        VALVE, supply, chamber)
+    assert flow_valve_mass_flow(VALVE, 0.5, supply, chamber, exhaust) == pytest.approx(
+        0.5 * mass_flow(VALVE, supply, chamber), rel=1e-15)
+    assert flow_valve_mass_flow(VALVE, 0.0, supply, chamber, exhaust) == 0.0
+    assert flow_valve_mass_flow(VALVE, -1.0, supply, chamber, exhaust) == -mass_flow(
+        VALVE, chamber, exhaust)
+    for bad in (1.5, -2.0, math.nan):
+        assert math.isnan(flow_valve_mass_flow(VALVE, bad, supply, chamber, exhaust))
+
+
+@pytest.mark.parametrize('c, b, m', [(0.0, 0.3, 0.5), (-1e-8, 0.3, 0.5), (math.nan, 0.3, 0.5),
+                                     (1e-8, 1.0, 0.5), (1e-8, -0.1, 0.5), (1e-8, 0.3, 0.0)])
+def test_a_valve_out_of_its_ranges_is_refused(c, b, m):
+    with pytest.raises(ValueError):
+        conductance(c, b, m)
+
+
+def fill(prototype, length, exponent, until=0.05):
+    """The isometric chamber filled through the flow valve from 1 bar gauge, fully open.
+
+    The state is the gauge pressure and the air that came in, integrated (stiff solver).
+    """
+    def rates(_, state):
+        record = solve_force(prototype, state[0], length)
+        flow = flow_valve_mass_flow(VALVE, 1.0, 7e5 + AMBIENT, state[0] + AMBIENT, AMBIENT)
+        return [pressure_rate(prototype, record, flow, 0.0, ROOM_TEMPERATURE, exponent),
+                flow]
+    return solve_ivp(rates, (0.0, until), [1e5, 0.0], method='Radau', rtol=1e-11,
+                     atol=[1e-6, 1e-16])
+
+
+def test_a_chamber_filled_isothermally_holds_the_air_that_came_in(prototype):
+    result = fill(prototype, 0.095, 1.0)
+    assert result.success
+    end = result.y[:, -1]
+    assert end[0] > 2e5                                   # it filled
+    gained = air_mass(prototype, end[0], 0.095) - air_mass(prototype, 1e5, 0.095)
+    assert gained == pytest.approx(end[1], rel=1e-6)
+
+
+def test_a_closed_chamber_squeezed_adiabatically_keeps_p_v_to_the_n(prototype):
+    # no flow, the length imposed in time: P V^1.4 stays what it was
+    def length(t):
+        return 0.095 - 0.2 * t
+
+    def rates(t, state):
+        record = solve_force(prototype, state[0], length(t))
+        return [pressure_rate(prototype, record, 0.0, -0.2, ROOM_TEMPERATURE, 1.4)]
+    result = solve_ivp(rates, (0.0, 0.02), [2e5], method='Radau', rtol=1e-11, atol=1e-6)
+    assert result.success
+
+    def invariant(pressure, at):
+        return (pressure + AMBIENT) * solve_force(prototype, pressure, length(at)).volume ** 1.4
+    assert invariant(result.y[0, -1], 0.02) == pytest.approx(invariant(2e5, 0.0), rel=1e-6)
+    assert result.y[0, -1] != pytest.approx(2e5, rel=1e-3)      # and the pressure moved
+
+
+def test_the_chamber_refuses_an_exponent_outside_its_ends(prototype):
+    record = solve_force(prototype, 2e5, 0.095)
+    for bad in (0.9, 1.5, math.nan):
+        with pytest.raises(ValueError, match='exponent'):
+            pressure_rate(prototype, record, 1e-4, exponent=bad)
+    assert AIR_GAS_CONSTANT == pytest.approx(287.058)
