@@ -9,6 +9,12 @@ import pytest
 from rostest_support import ROOT, NodeProcess
 from sfm_muscle.srv import PredictForce
 
+# the pip route's main job: a clone that scripts/setup set up (in a ROS workspace's
+# colcon test the source folder has no .venv/, and ros2 launch is that route's)
+pytestmark = pytest.mark.skipif(not (ROOT / '.venv').is_dir(),
+                                reason=f'no .venv/ in {ROOT}: scripts/run is the pip '
+                                'route, tested from a clone that scripts/setup set up')
+
 
 def test_scripts_run_serves_the_prototype_and_stops_on_ctrl_c(probe):
     # one line of its own, the node's INFO line, the prototype served in /muscle;
