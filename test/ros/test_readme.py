@@ -100,3 +100,21 @@ def test_the_tour_of_the_node(muscle_node):
     assert inverse['success'] and inverse['pressure'] == pytest.approx(68959.13497, rel=1e-9)
     target = next(line for line in lines if 'force_target' in line)
     assert target['gauge_pressure'] > 0 and target['reference'] == 'absolute'
+
+
+def test_the_python_block_gives_the_values_its_comments_say():
+    # each line is run in turn; a line whose comment starts with a number evaluates to it
+    text = (ROOT / 'README.md').read_text()
+    block = re.search(r'```python\n(.*?)```', text, re.S).group(1)
+    namespace, checked = {}, 0
+    for line in block.splitlines():
+        code, _, comment = line.partition('#')
+        number = re.match(r'\s*([-+]?\d[\d.]*?)\.*\s', comment + ' ')
+        if number:
+            value = eval(code, namespace)
+            digits = number.group(1)
+            assert f'{value:.{len(digits.split(".")[-1])}f}' == digits, (line, value)
+            checked += 1
+        else:
+            exec(code, namespace)
+    assert checked == 2
