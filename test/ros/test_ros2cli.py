@@ -54,7 +54,9 @@ def ros2(ros_context):
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 env=environment, cwd=ROOT, start_new_session=True)
     run.start = start
-    return run
+    yield run
+    # the daemon that ros2's graph commands start must not outlive the tests
+    run('ros2 daemon stop', check=False)
 
 
 def stop(process):
@@ -107,7 +109,11 @@ def test_the_muscle_node_launched_as_the_readme_says(ros2, probe):
              '"{data: 0.095}"')
         ros2('ros2 topic pub --times 5 -r 10 /cli_muscle/pressure '
              'sensor_msgs/msg/FluidPressure "{fluid_pressure: 401325.0}"')
-        output, _ = echo.communicate(timeout=TIMEOUT)
+        try:
+            output, _ = echo.communicate(timeout=TIMEOUT)
+        finally:
+            if echo.poll() is None:
+                os.killpg(echo.pid, signal.SIGKILL)
         assert float(re.search(r'data: ([-+0-9.eE]+)', output).group(1)) == pytest.approx(
             solve_force(muscle, 3e5, 0.095).force, rel=1e-12)
         # parameters: one the core refuses, one it takes
