@@ -22,6 +22,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from sfm_core.parameter_file import FileSchema
 from sfm_core.params import ParameterSpec
@@ -181,7 +182,10 @@ def run(node_class: Callable[[], Node], schema: FileSchema, args=None) -> int:
     signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     try:
         startup.check_arguments(argv, schema)
-        rclpy.init(args=argv)
+        # the node takes SIGINT and SIGTERM itself (below), not rclpy: its handler raised
+        # KeyboardInterrupt wherever the executor was, even half-way through a Task's
+        # constructor under a 1 kHz stream, which then printed a traceback at exit
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except (startup.StartupError, RuntimeError) as error:   # rcl's own refusals too
         logger.fatal(f'cannot start: {error}')
         # a stop signal that came meanwhile is moot: it would end the FATAL exit in a
@@ -192,17 +196,29 @@ def run(node_class: Callable[[], Node], schema: FileSchema, args=None) -> int:
             signal.signal(number, handler)
         return 2
     node, executor, code = None, None, 0
+    stop = []                      # the stop signals received: the loop ends on the first
+
+    def request_stop(number, _frame):
+        # only a flag and a wake-up: the executor finishes what it is doing, then ends
+        stop.append(number)
+        if wake is not None:
+            wake.trigger()
+    wake = None
     try:
         try:
             node = node_class()
             executor = SingleThreadedExecutor()
             executor.add_node(node)
+            wake = node.create_guard_condition(lambda: None)
             # what start-up allocated never dies: keep it out of the collector's passes,
             # which otherwise show in the latency tail of a 1 kHz stream
             gc.freeze()
         finally:
+            for number in _STOP_SIGNALS:
+                signal.signal(number, request_stop)
             signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
-        executor.spin()
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:
