@@ -74,6 +74,7 @@ def test_a_callback_that_raises_does_not_end_the_node(probe, ros_context):
         inputs = Inputs(probe, namespace='/faulty')
         diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
         inputs.send(2e5, 0.095)
+        probe.settle()                # the forces of the good input's two updates
         count = len(inputs.forces)
         inputs.pressure.publish(FluidPressure(fluid_pressure=4242.0 + AMBIENT))
         probe.wait_for(lambda: any(
