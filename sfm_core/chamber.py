@@ -66,14 +66,13 @@ def volume_slopes(params: MuscleParameters, record: Equilibrium) -> VolumeSlopes
         return VolumeSlopes(math.nan, math.nan)
     if phi == 0.0:
         return VolumeSlopes(0.0, math.pi * r0 * r0)      # the straight tube's cylinder
-    _, d, _, _, d_slope, sin_phi, cos_phi = shape_functions(phi)
+    a, d, _, _, d_slope, sin_phi, cos_phi = shape_functions(phi)
     h = _h(phi, d_slope)
     h_slope = 0.5 * _d_curvature(phi, d, d_slope, sin_phi, cos_phi)
     volume_per_length = math.pi * (r0 * r0 + length * r0 * d + 0.75 * length ** 2 * h)
     volume_per_phi = math.pi * length ** 2 * (0.5 * r0 * d_slope + 0.25 * length * h_slope)
     # the curve's pressure in phi and l, as sfm_core.equilibrium.force_sensitivities
     point = curve_point(c, length, phi, False)
-    a = shape_functions(phi)[0]
     pushed = 0.25 * length * d + r0
     pressure_per_length = (c.quarter_membrane * a + c.fibre_sum * sin_phi / length ** 2
                            - pressure * 0.25 * d) / pushed
