@@ -34,8 +34,26 @@ def muscle_node(ros_context):
     assert code == 0, f'muscle_node exited with {code}:\n{output}'
 
 
-@pytest.fixture
-def probe(ros_context):
+@pytest.fixture(scope='session')
+def shared_probe(ros_context):
+    """One probe node for the run, its service clients kept.
+
+    A new participant waits for discovery, a new endpoint of a known one does not: a
+    service request sent before its reply path is matched waits for the middleware's
+    3 s heartbeat.
+    """
     node = Probe()
     yield node
     node.destroy_node()
+
+
+@pytest.fixture
+def probe(shared_probe):
+    """The shared probe, with what a test adds to it (but its clients) removed after."""
+    before = (set(shared_probe.subscriptions), set(shared_probe.publishers))
+    yield shared_probe
+    for subscription in set(shared_probe.subscriptions) - before[0]:
+        shared_probe.destroy_subscription(subscription)
+    for publisher in set(shared_probe.publishers) - before[1]:
+        shared_probe.destroy_publisher(publisher)
+    shared_probe.received.clear()

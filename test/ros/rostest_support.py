@@ -89,10 +89,11 @@ class Probe(Node):
     def __init__(self):
         super().__init__('sfm_test_probe')
         self.received = {}
+        self._service_clients = {}
 
     def collect(self, message_type, topic, qos=10):
         """Subscribe to ``topic``; messages gather in ``self.received[topic]``."""
-        box = self.received.setdefault(topic, [])
+        box = self.received[topic] = []
         self.create_subscription(message_type, topic, box.append, qos)
         return box
 
@@ -121,7 +122,9 @@ class Probe(Node):
 
     def call(self, service_type, name, request):
         """Call a service and return the response (waiting for it to appear)."""
-        client = self.create_client(service_type, name)
+        key = (service_type, name)
+        client = self._service_clients.get(key) or self._service_clients.setdefault(
+            key, self.create_client(service_type, name))
         if not client.wait_for_service(timeout_sec=TIMEOUT):
             pytest.fail(f'service {name} did not appear')
         future = client.call_async(request)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from test_build import installed_files
+from test_build import check_installed
 
 ROOT = Path(__file__).resolve().parents[2]
 VENV = Path(sys.prefix)
@@ -51,18 +51,13 @@ def test_the_colcon_route_builds_and_sources_the_workspace(tmp_path):
         'python -c "import sfm_core; print(\'core\', sfm_core.__file__, '
         'sfm_core.prototype_file())"']))
     prefix = workspace / 'install' / 'sfm_muscle'
-    for what, path in installed_files(prefix).items():
-        assert path.exists(), f'{what} not installed by colcon at {path}'
+    check_installed(prefix, f'{VENV}/bin/python')
     values = dict(line.split(' ', 1) for line in output.splitlines()
                   if line.startswith(('prefix ', 'core ')))
     assert str(prefix) in values['prefix'].split(':')
     # the workspace's own installed core, with its installed prototype
     module, prototype = values['core'].split()
     assert module.startswith(str(prefix)) and prototype.startswith(str(prefix))
-    executable = prefix / 'lib' / 'sfm_muscle' / 'muscle_node'
-    # the interpreter it was built for, started with the stop signals blocked
-    assert executable.read_text().splitlines()[0] == (
-        f'#!/usr/bin/env -S --block-signal=INT,TERM {VENV}/bin/python')
 
 
 # -- the README's tour, each block as pasted into the second terminal ------------------
