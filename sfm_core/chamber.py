@@ -14,6 +14,14 @@ the balance of Richer and Hurmuzlu (2000) with one exponent for filling and vent
 The default exponent is 1.2: a muscle's thin rubber wall and small volume exchange heat
 fast enough that measured fills lie between the two ends, nearer isothermal for slow
 strokes; the isothermal n = 1 conserves the air exactly, d(P V / (R T))/dt = q.
+
+A slack muscle (l < l0 below the pressure that tightens its fibres) has no equilibrium
+in the model, yet its chamber holds air. :func:`muscle_point` bridges it: the
+cylinder pi r0^2 l up to the inflation pressure p* (below it the tube hugs its caps),
+then a volume linear in the pressure up to the barrel whose fibres just tighten (T = 0,
+fibre length l0) at the pressure where the model's curve reaches it. The bridge is
+continuous with the model on both sides and pulls nothing; it is the plant's
+assumption, not the paper's.
 """
 
 from __future__ import annotations
@@ -21,10 +29,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .equilibrium import curve_point, shape_functions, SMALL_ANGLE
+from .equilibrium import curve_point, shape_functions, state, SMALL_ANGLE
 from .params import MuscleParameters
-from .results import Equilibrium
-from .solve import solve_force
+from .results import Equilibrium, Status
+from .solve import solve_force, stiffness
 
 #: The specific gas constant of dry air [J/(kg K)].
 AIR_GAS_CONSTANT = 287.058
@@ -139,3 +147,96 @@ def pressure_rate(params: MuscleParameters, record: Equilibrium, mass_flow: floa
     return exponent * (AIR_GAS_CONSTANT * temperature * mass_flow
                        - absolute * slopes.per_length * length_rate) / (
         volume + exponent * absolute * slopes.per_pressure)
+
+
+class MusclePoint(NamedTuple):
+    """What the plant needs of a muscle at a gauge pressure and a length.
+
+    Attributes
+    ----------
+    pull : float [N]
+        The force on the load: F where the muscle pulls, 0 where it cannot.
+    pull_per_length, pull_per_pressure : float [N/m], [m^2]
+        Its slopes (0 where it does not pull).
+    volume : float [m^3]
+        The chamber's volume (the slack bridge's where the muscle is slack).
+    volume_per_pressure, volume_per_length : float [m^3/Pa], [m^2]
+        Its slopes.
+    status : Status
+        The model's status there (SLACK for the bridge).
+    """
+
+    pull: float
+    pull_per_length: float
+    pull_per_pressure: float
+    volume: float
+    volume_per_pressure: float
+    volume_per_length: float
+    status: Status
+
+
+def muscle_point(params: MuscleParameters, pressure: float, length: float) -> MusclePoint:
+    """The muscle's pull, volume and their slopes at ``pressure`` [Pa] and ``length`` [m].
+
+    On the model where it holds an equilibrium; on the slack bridge (the module's
+    docstring) where the muscle is slack. NaN values where the state is beyond the
+    model (NO_EQUILIBRIUM, FIBRE_LIMIT past the fibres' reach, invalid input): the
+    status says which.
+    """
+    record = solve_force(params, pressure, length)
+    code = record.status
+    if code is Status.SLACK and length < params.initial_length:
+        volume, per_pressure = _slack_volume(params, pressure, length)
+        h = 1e-7 * length
+        per_length = (_slack_volume(params, pressure, length + h)[0]
+                      - _slack_volume(params, pressure, length - h)[0]) / (2.0 * h)
+        return MusclePoint(0.0, 0.0, 0.0, volume, per_pressure, per_length, code)
+    if code is Status.SLACK:     # at l0 exactly, below p*: the tube on its caps
+        return MusclePoint(0.0, 0.0, 0.0, math.pi * params.end_cap_radius ** 2 * length,
+                           0.0, math.pi * params.end_cap_radius ** 2, code)
+    slopes = volume_slopes(params, record)
+    if code.pulls:
+        slope = stiffness(params, record)
+        return MusclePoint(float(record.force), float(slope.force_per_length),
+                           float(slope.force_per_pressure), float(record.volume),
+                           slopes.per_pressure, slopes.per_length, code)
+    if code.pull_known:
+        return MusclePoint(0.0, 0.0, 0.0, float(record.volume), slopes.per_pressure,
+                           slopes.per_length, code)
+    return MusclePoint(*(math.nan,) * 6, code)
+
+
+def taut_angle(params: MuscleParameters, length: float) -> float:
+    """The wall's half-angle phi [rad] at which fibres of length l0 just tighten at ``length``.
+
+    The root of l phi / sin(phi) = l0 (eqs. 7, 8 with lf = l0), for 0 < length < l0;
+    by Newton's iteration from the series phi^2 / 6 = l0 / l - 1.
+    """
+    ratio = params.initial_length / length
+    phi = min(math.sqrt(6.0 * (ratio - 1.0)), 0.5 * math.pi)
+    for _ in range(50):
+        sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+        value = phi - ratio * sin_phi
+        step = value / (1.0 - ratio * cos_phi)
+        phi -= step
+        if abs(step) <= 1e-15 * phi:
+            break
+    return phi
+
+
+def _slack_volume(params: MuscleParameters, pressure: float, length: float):
+    """The slack bridge's volume [m^3] and its dV/dp [m^3/Pa] (see the module)."""
+    c = params.constants
+    cylinder = math.pi * c.end_cap_radius ** 2 * length
+    start = c.inflation_pressure
+    if pressure <= start or length >= c.initial_length:
+        return cylinder, 0.0
+    phi = taut_angle(params, length)
+    taut_pressure = curve_point(c, length, phi, False).pressure
+    taut_volume = state(c, taut_pressure, length, phi).volume
+    if taut_pressure <= start:
+        return taut_volume, 0.0
+    per_pressure = (taut_volume - cylinder) / (taut_pressure - start)
+    if pressure >= taut_pressure:
+        return taut_volume, 0.0
+    return cylinder + per_pressure * (pressure - start), per_pressure

@@ -11,6 +11,12 @@ upstream temperature T1, the mass flow is
 with the standard reference atmosphere of ISO 8778 (rho0 = 1.185 kg/m^3 at
 T0 = 293.15 K). Air flows from the higher pressure to the lower: the flow from 1 to 2
 is negative where p2 > p1, and 0 at equal pressures.
+
+Within 0.1 % of equal pressures (p2 / p1 > 0.999, :data:`LAMINAR_RATIO`) the flow is
+laminar, linear in the pressure difference and matched to the formula at 0.999. The
+formula's own slope there grows without bound (as sqrt(1 - p2/p1)), which no valve
+shows and no integrator can follow: a chamber that nears its supply pressure would be
+an infinitely stiff system. Everywhere else the flow is the standard's.
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from typing import NamedTuple
 REFERENCE_DENSITY = 1.185
 #: Its temperature [K].
 REFERENCE_TEMPERATURE = 293.15
+#: The pressure ratio above which the flow is laminar (linear in the difference).
+LAMINAR_RATIO = 0.999
 
 
 class Conductance(NamedTuple):
@@ -80,11 +88,20 @@ def mass_flow(valve: Conductance, upstream: float, downstream: float,
     choked = valve.sonic * REFERENCE_DENSITY * upstream * math.sqrt(
         REFERENCE_TEMPERATURE / temperature)
     ratio = downstream / upstream
+    if ratio > LAMINAR_RATIO:
+        # the formula's flow at the laminar ratio, falling linearly to 0 at equal pressures
+        return choked * _subsonic_share(valve, LAMINAR_RATIO) * (1.0 - ratio) / (
+            1.0 - LAMINAR_RATIO)
+    return choked * _subsonic_share(valve, ratio)
+
+
+def _subsonic_share(valve: Conductance, ratio: float) -> float:
+    """The share of the choked flow at a pressure ratio p2 / p1 in [0, 1]."""
     b = valve.critical_ratio
     if ratio <= b:
-        return choked
+        return 1.0
     share = (ratio - b) / (1.0 - b)
-    return choked * max(1.0 - share * share, 0.0) ** valve.subsonic_index
+    return max(1.0 - share * share, 0.0) ** valve.subsonic_index
 
 
 def flow_valve_mass_flow(valve: Conductance, command: float, supply: float, chamber: float,
@@ -103,3 +120,45 @@ def flow_valve_mass_flow(valve: Conductance, command: float, supply: float, cham
     if command < 0.0:
         return -mass_flow(opened, chamber, exhaust, temperature)
     return 0.0
+
+
+class FlowCommand(NamedTuple):
+    """A flow valve's command for a mass flow, from :func:`flow_valve_command`.
+
+    Attributes
+    ----------
+    command : float [1]
+        u in [-1, 1] (NaN for pressures that are not finite and >= 0).
+    saturated : bool
+        True where the flow asked for needs more than the fully open valve gives (the
+        command is then +-1: the most the valve can do).
+    """
+
+    command: float
+    saturated: bool
+
+
+def flow_valve_command(valve: Conductance, flow: float, supply: float, chamber: float,
+                       exhaust: float, temperature: float = REFERENCE_TEMPERATURE
+                       ) -> FlowCommand:
+    """The command u that makes a proportional flow valve deliver ``flow`` [kg/s].
+
+    The inverse of :func:`flow_valve_mass_flow`: its flow is |u| times the open valve's,
+    so u = flow / (the open valve's flow) towards the side the flow needs, saturated at
+    +-1. Absolute pressures [Pa]. A flow into a chamber at or above the supply pressure
+    (or out of one at or below the exhaust's) cannot be given: the command saturates.
+    """
+    if not math.isfinite(flow):
+        return FlowCommand(math.nan, False)
+    if flow == 0.0:
+        return FlowCommand(0.0, False)
+    if flow > 0.0:
+        most = mass_flow(valve, supply, chamber, temperature)
+    else:
+        most = -mass_flow(valve, chamber, exhaust, temperature)
+    if math.isnan(most):
+        return FlowCommand(math.nan, False)
+    opening = 0.0 if most == 0.0 else flow / most
+    if not 0.0 < opening <= 1.0:
+        return FlowCommand(math.copysign(1.0, flow), True)
+    return FlowCommand(math.copysign(opening, flow), False)

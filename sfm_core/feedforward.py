@@ -1,0 +1,163 @@
+"""Feed-forward for flow valves: the command that makes a muscle pull a force trajectory.
+
+For a target pull F(t) at the lengths l(t) it moves through, the static model gives the
+pressure p(t) (the inverse solve), and the chamber's balance (:mod:`sfm_core.chamber`)
+the mass flow that moves it so:
+
+    q = ((V + n P dV/dp) dp/dt / n + P dV/dl dl/dt) / (R T),
+
+which the flow valve's model inverts into its command u (:func:`sfm_core.valves.
+flow_valve_command`): saturated at +-1 where the valve, fully open, gives less.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from .chamber import AIR_GAS_CONSTANT, muscle_point
+from .plant import GRAVITY, FlowValve, HangingMass, Isometric, Plant
+from .results import Status
+from .solve import solve_pressure
+from .valves import flow_valve_command
+
+
+class FeedForward(NamedTuple):
+    """A flow valve's feed-forward along a trajectory, one entry per sample; SI units.
+
+    Attributes
+    ----------
+    time : ndarray [s]
+    force : ndarray [N]
+        The target pull.
+    length, length_rate : ndarray [m], [m/s]
+        The lengths it moves through.
+    pressure, pressure_rate : ndarray [Pa], [Pa/s]
+        The gauge pressure that pulls the target there, and its rate.
+    mass_flow : ndarray [kg/s]
+        Into the chamber.
+    command : ndarray [1]
+        The valve's u in [-1, 1] (NaN where no pressure pulls the target).
+    saturated : ndarray of bool
+        Where the valve, fully open, gives less than the flow asked for.
+    status : ndarray of int8
+        The inverse solve's :class:`Status` (UNREACHABLE where no pressure gives it).
+    """
+
+    time: np.ndarray
+    force: np.ndarray
+    length: np.ndarray
+    length_rate: np.ndarray
+    pressure: np.ndarray
+    pressure_rate: np.ndarray
+    mass_flow: np.ndarray
+    command: np.ndarray
+    saturated: np.ndarray
+    status: np.ndarray
+
+    def initial_state(self, plant: Plant) -> np.ndarray:
+        """The plant's state at the trajectory's start (its pressure, length and rate)."""
+        return plant.state([self.pressure[0]], self.length[0], self.length_rate[0])
+
+
+def load_lengths(load: HangingMass, time: np.ndarray, force: np.ndarray,
+                 initial_length: float | None = None):
+    """The lengths [m] and rates [m/s] a hanging mass moves through under a pull F(t).
+
+    M l'' = M g - F - c l' - k (l - spring_length), from rest at ``initial_length``
+    (where the load balances F(0) by default: its spring, or nothing to hold it).
+
+    Raises
+    ------
+    ValueError
+        Where the load has no spring and no initial length is given (a mass at rest
+        under a pull other than its weight has no length of rest).
+    """
+    from scipy.integrate import solve_ivp
+    if initial_length is None:
+        if load.spring_stiffness == 0.0:
+            raise ValueError('initial_length: a load without a spring has no length of '
+                             'rest under a pull other than its weight; give one')
+        initial_length = load.spring_length + (load.mass * GRAVITY - force[0]) / (
+            load.spring_stiffness)
+
+    def rates(t, y):
+        pull = np.interp(t, time, force)
+        return [y[1], GRAVITY - (pull + load.damping * y[1] + load.spring_stiffness * (
+            y[0] - load.spring_length)) / load.mass]
+    motion = solve_ivp(rates, (time[0], time[-1]), [initial_length, 0.0], t_eval=time,
+                       rtol=1e-11, atol=[1e-13, 1e-11], method='DOP853',
+                       max_step=float(np.min(np.diff(time))))
+    return motion.y[0], motion.y[1]
+
+
+def flow_feedforward(plant: Plant, time: Sequence[float], force: Sequence[float],
+                     length: Sequence[float] | None = None,
+                     max_pressure: float | None = None) -> FeedForward:
+    """The flow valve's command for a target pull F(t) [N] of the plant's muscle.
+
+    Parameters
+    ----------
+    plant : Plant
+        One muscle with a :class:`FlowValve`: isometric, or a hanging mass (whose
+        lengths :func:`load_lengths` gives, from the load at rest under F(0)).
+    time : sequence of float [s]
+        Increasing.
+    force : sequence of float [N]
+        The target pull at each time, >= 0.
+    length : sequence of float [m], optional
+        The lengths it moves through, where neither load says.
+    max_pressure : float [Pa], optional
+        The bound of the inverse solve (the supply's pressure by default).
+
+    Raises
+    ------
+    ValueError
+        For a plant that is not one muscle with a flow valve, times that do not
+        increase, or arrays of other lengths.
+    """
+    if not isinstance(plant.valve, FlowValve) or plant.chambers != 1:
+        raise ValueError('plant: expected one muscle with a FlowValve')
+    time = np.asarray(time, dtype=float)
+    force = np.asarray(force, dtype=float)
+    if time.ndim != 1 or len(time) < 3 or not np.all(np.diff(time) > 0.0):
+        raise ValueError('time: expected at least three increasing samples')
+    if force.shape != time.shape:
+        raise ValueError(f'force: expected {len(time)} samples, got {force.shape}')
+    if length is not None:
+        lengths = np.broadcast_to(np.asarray(length, dtype=float), time.shape).copy()
+        length_rate = np.gradient(lengths, time, edge_order=2)
+    elif isinstance(plant.load, Isometric):
+        lengths, length_rate = np.full(time.shape, plant.load.length), np.zeros(time.shape)
+    elif isinstance(plant.load, HangingMass):
+        lengths, length_rate = load_lengths(plant.load, time, force)
+    else:
+        raise ValueError('length: expected the lengths for this load')
+    valve = plant.valve
+    bound = valve.supply_pressure if max_pressure is None else max_pressure
+    record = solve_pressure(plant.muscle, force, lengths, bound)
+    pressure = np.asarray(record.pressure, dtype=float)
+    pressure_rate = np.gradient(pressure, time, edge_order=2)
+    gas = AIR_GAS_CONSTANT * plant.temperature
+    n, ambient = plant.exponent, plant.ambient
+    supply = valve.supply_pressure + ambient
+    count = len(time)
+    flow, command = np.full(count, math.nan), np.full(count, math.nan)
+    saturated = np.zeros(count, dtype=bool)
+    for i in range(count):
+        if not math.isfinite(pressure_rate[i]):
+            continue
+        point = muscle_point(plant.muscle, float(pressure[i]), float(lengths[i]))
+        absolute = float(pressure[i]) + ambient
+        flow[i] = ((point.volume + n * absolute * point.volume_per_pressure)
+                   * pressure_rate[i] / n
+                   + absolute * point.volume_per_length * length_rate[i]) / gas
+        command[i], saturated[i] = flow_valve_command(valve.conductance, flow[i], supply,
+                                                      absolute, ambient, plant.temperature)
+    status = np.asarray(record.status, dtype=np.int8)
+    status = np.where(np.isfinite(command) | (status != Status.OK), status,
+                      np.int8(Status.UNREACHABLE)).astype(np.int8)
+    return FeedForward(time, force, lengths, length_rate, pressure, pressure_rate, flow,
+                       command, saturated, status)

@@ -1,0 +1,261 @@
+"""The plant in time: air kept, rest where the statics say, the feed-forward followed."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from sfm_core import Status, solve_force, solve_length
+from sfm_core.chamber import AIR_GAS_CONSTANT, muscle_point, taut_angle
+from sfm_core.feedforward import flow_feedforward
+from sfm_core.joint import joint_forward, load_joint
+from sfm_core.plant import (GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, Plant,
+                            Regulator, ramp_profile, simulate, sine_profile, step_profile,
+                            table_profile)
+from sfm_core.valves import (conductance, flow_valve_command, flow_valve_mass_flow,
+                             mass_flow)
+
+AMBIENT = 101325.0
+VALVE = conductance(4e-9, 0.3, 0.5)           # a small proportional valve (MPYE-5-M5 size)
+METHODS = ('Radau', 'fixed')
+
+
+def air(plant, trace, row):
+    """P V / (R T) of the chamber at a trace's sample [kg]."""
+    point = muscle_point(plant.muscle, trace.pressure[row, 0], trace.length[row, 0])
+    return (trace.pressure[row, 0] + AMBIENT) * point.volume / (
+        AIR_GAS_CONSTANT * plant.temperature)
+
+
+# -- the slack bridge and the chamber's slopes ----------------------------------------
+
+@pytest.mark.parametrize('length', [0.085, 0.095, 0.0999])
+def test_the_slack_bridge_meets_the_model_and_its_slope_is_its_own(prototype, length):
+    p_star = prototype.inflation_pressure
+    below = muscle_point(prototype, 0.5 * p_star, length)
+    assert below.status is Status.SLACK and below.pull == 0.0
+    assert below.volume == pytest.approx(math.pi * prototype.end_cap_radius ** 2 * length)
+    # the bridge's far end: the barrel whose fibres of length l0 just tighten
+    phi = taut_angle(prototype, length)
+    assert length * phi / math.sin(phi) == pytest.approx(prototype.initial_length, rel=1e-14)
+    pressures = np.linspace(0.5 * p_star, 3 * p_star + 4e4, 4001)
+    volumes = np.array([muscle_point(prototype, p, length).volume for p in pressures])
+    assert np.all(np.isfinite(volumes)) and np.all(np.diff(volumes) >= -1e-15)
+    # continuous across the seams: no step larger than the curve's own slope allows
+    steps = np.abs(np.diff(volumes))
+    assert steps.max() < 0.01 * volumes.max()
+    first = next(p for p in pressures if muscle_point(prototype, p, length).status
+                 is not Status.SLACK)
+    model = solve_force(prototype, first, length)
+    assert model.status.has_equilibrium
+    for p in (0.5 * (p_star + first), 0.99 * first):
+        point = muscle_point(prototype, p, length)
+        h = 1e-3
+        slope = (muscle_point(prototype, p + h, length).volume
+                 - muscle_point(prototype, p - h, length).volume) / (2 * h)
+        assert point.volume_per_pressure == pytest.approx(slope, rel=1e-6)
+
+
+# -- valves -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize('command', [-1.0, -0.37, -1e-3, 1e-3, 0.42, 1.0])
+def test_the_flow_valve_command_is_the_inverse_of_its_flow(command):
+    supply, chamber = 7e5, 3e5
+    flow = flow_valve_mass_flow(VALVE, command, supply, chamber, AMBIENT)
+    back = flow_valve_command(VALVE, flow, supply, chamber, AMBIENT)
+    assert back.command == pytest.approx(command, rel=1e-12) and not back.saturated
+    # more than the open valve gives: the command saturates, and says so
+    more = flow_valve_command(VALVE, 2 * flow / abs(command), supply, chamber, AMBIENT)
+    assert more.command == math.copysign(1.0, command) and more.saturated
+    # a fill of a chamber above the supply cannot be given
+    above = flow_valve_command(VALVE, abs(flow), chamber, supply, AMBIENT)
+    assert above.command == 1.0 and above.saturated
+
+
+def test_the_flow_is_laminar_within_a_thousandth_of_equal_pressures():
+    upstream = 4e5
+    at = mass_flow(VALVE, upstream, 0.999 * upstream)
+    inside = [mass_flow(VALVE, upstream, r * upstream) for r in (0.9995, 0.99975)]
+    assert inside[0] == pytest.approx(at / 2, rel=1e-12)
+    assert inside[1] == pytest.approx(at / 4, rel=1e-12)
+    assert mass_flow(VALVE, upstream, upstream) == 0.0
+
+
+@pytest.mark.parametrize('build, name', [
+    (lambda: FlowValve(conductance(-1e-9, 0.3)), 'sonic conductance'),
+    (lambda: FlowValve(conductance(4e-9, 1.0)), 'critical pressure ratio'),
+    (lambda: FlowValve(conductance(4e-9, -0.1)), 'critical pressure ratio'),
+    (lambda: FlowValve(VALVE, supply_pressure=math.nan), 'supply_pressure'),
+    (lambda: Regulator(VALVE, time_constant=0.0), 'time_constant'),
+    (lambda: HangingMass(-2.0), 'mass'),
+    (lambda: HangingMass(2.0, damping=-1.0), 'damping'),
+    (lambda: Isometric(0.0), 'length'),
+    (lambda: JointLoad(load_joint(), inertia=math.inf), 'inertia'),
+])
+def test_a_plant_out_of_its_ranges_is_refused_naming_the_value(build, name):
+    with pytest.raises(ValueError, match=name):
+        build()
+
+
+def test_a_command_that_is_not_finite_is_refused(prototype):
+    plant = Plant(FlowValve(VALVE), Isometric(0.095), prototype)
+    with pytest.raises(ValueError, match='command 0 = nan'):
+        simulate(plant, lambda t: math.nan, 0.01)
+    with pytest.raises(ValueError, match='expected a finite number'):
+        plant.rates(plant.state([1e5]), [math.inf])
+    with pytest.raises(ValueError, match='values'):
+        table_profile([0.0, 1.0], [0.0, math.nan])
+    with pytest.raises(ValueError, match='method'):
+        simulate(plant, lambda t: 0.0, 0.01, method='Euler')
+
+
+# -- the chamber keeps its air ------------------------------------------------------------
+
+@pytest.mark.parametrize('method, length, start, supply, limit', [
+    # from 0 Pa through the slack bridge into the barrel; through the straight tube
+    ('Radau', 0.095, 0.0, 6e5, 1e-6),
+    ('Radau', 0.1002, 0.0, 2.5e5, 1e-6),
+    # the fixed scheme keeps the air to its truncation error, which is first order
+    # where a step crosses a seam of dV/dp (the tube that leaves its caps at p*: 2e-4
+    # at 1 ms): checked where the fill crosses none
+    ('fixed', 0.1002, 2e4, 2.5e5, 1e-6),
+])
+def test_an_isothermal_fill_keeps_the_air_that_came_in(prototype, method, length, start,
+                                                       supply, limit):
+    plant = Plant(FlowValve(VALVE, supply), Isometric(length), prototype, exponent=1.0)
+    trace = simulate(plant, step_profile(0.0, 0.6, 0.01), 0.3, plant.state([start]),
+                     method=method)
+    assert trace.ended is Status.OK, trace.message
+    assert trace.pressure[-1, 0] > 0.5 * supply
+    assert Status.OK in set(trace.status[:, 0])
+    drawn = trace.air_used[-1] * 1.185e-3          # normal litres -> kg
+    kept = air(plant, trace, -1) - air(plant, trace, 0)
+    assert kept == pytest.approx(drawn, rel=limit)
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_a_closed_chamber_on_a_moving_load_keeps_p_v_to_the_n(prototype, method):
+    plant = Plant(FlowValve(VALVE), HangingMass(2.0, damping=5.0), prototype, exponent=1.3)
+    rest = plant.at_rest([1e5])
+    start = plant.state([1e5], rest[1] + 2e-3)        # released 2 mm below its rest
+    trace = simulate(plant, lambda t: 0.0, 0.2, start, method=method)
+    assert trace.ended is Status.OK, trace.message
+    assert np.ptp(trace.length) > 1e-3               # it moved, and the volume with it
+    volumes = np.array([muscle_point(prototype, p, l).volume
+                        for p, l in zip(trace.pressure[:, 0], trace.length[:, 0])])
+    invariant = (trace.pressure[:, 0] + AMBIENT) * volumes ** 1.3
+    assert np.ptp(invariant) <= 1e-6 * invariant[0]
+    assert trace.air_used[-1] == 0.0
+
+
+# -- at rest where the statics say ---------------------------------------------------------
+
+@pytest.mark.parametrize('method', METHODS)
+def test_a_slow_ramp_with_a_hanging_mass_ends_at_the_static_length(prototype, method):
+    load = HangingMass(2.0, damping=50.0)
+    plant = Plant(Regulator(VALVE, 0.02), load, prototype)
+    start = plant.at_rest([0.0])
+    assert start[2] > prototype.initial_length          # hanging on the straight tube
+    trace = simulate(plant, ramp_profile(0.0, 1.2e5, 0.1, 1.1), 2.0, start, method=method)
+    assert trace.ended is Status.OK, trace.message
+    assert trace.pressure[-1, 0] == pytest.approx(1.2e5, rel=1e-9)
+    static = solve_length(prototype, trace.pressure[-1, 0], 2.0 * GRAVITY)
+    assert trace.length[-1, 0] == pytest.approx(static.length, abs=1e-6)
+    assert trace.force[-1, 0] == pytest.approx(2.0 * GRAVITY, rel=1e-6)
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_the_joint_at_rest_under_a_load_torque_ends_where_its_torque_balances(method):
+    joint = load_joint()
+    plant = Plant(Regulator(VALVE, 0.02), JointLoad(joint, 2e-4, 0.02, 1.0))
+    pressures = (2e5, 1.5e5)
+    trace = simulate(plant, lambda t: pressures, 0.6, plant.state(pressures, 0.0),
+                     method=method)
+    assert trace.ended is Status.OK, trace.message
+    balanced = brentq(lambda a: joint_forward(joint, a, *pressures).torque + 1.0,
+                      joint.min_angle, joint.max_angle, xtol=1e-15)
+    assert trace.position[-1] == pytest.approx(balanced, abs=1e-6)
+
+
+def test_a_state_past_the_model_ends_the_run_saying_why(prototype):
+    # 2 kg is too light for 3 bar: the wall wraps past a half circle before it holds it
+    plant = Plant(Regulator(VALVE, 0.02), HangingMass(2.0, damping=50.0), prototype)
+    trace = simulate(plant, ramp_profile(0.0, 3e5, 0.1, 1.1), 2.0, method='fixed')
+    assert trace.ended is Status.NO_EQUILIBRIUM and 'chamber 0' in trace.message
+    assert trace.time[-1] < 2.0 and np.all(np.isfinite(trace.pressure))
+    assert np.all(np.isfinite(trace.force))
+
+
+# -- the feed-forward, followed with no feedback ------------------------------------------
+
+FEED_LOADS = [Isometric(0.095), HangingMass(2.0, damping=50.0, spring_stiffness=2e4,
+                                            spring_length=0.1)]
+
+
+@pytest.fixture(scope='module')
+def feed(prototype):
+    time = np.arange(0.0, 2.0 + 5e-4, 1e-3)
+    force = 150.0 + 100.0 * np.sin(2.0 * np.pi * time)
+    runs = {}
+    for load in FEED_LOADS:
+        plant = Plant(FlowValve(VALVE, 6e5), load, prototype)
+        runs[type(load).__name__] = plant, flow_feedforward(plant, time, force)
+    return runs
+
+
+@pytest.mark.parametrize('method', METHODS)
+@pytest.mark.parametrize('load', ['Isometric', 'HangingMass'])
+def test_the_plant_follows_the_feed_forward_within_one_percent(feed, load, method):
+    plant, ff = feed[load]
+    assert np.all(np.isfinite(ff.command)) and not ff.saturated.any()
+    assert ff.command.min() < 0.0 < ff.command.max()          # it fills and it vents
+    trace = simulate(plant, table_profile(ff.time, ff.command), ff.time[-1],
+                     ff.initial_state(plant), method=method)
+    assert trace.ended is Status.OK, trace.message
+    error = trace.force[:, 0] - ff.force
+    assert np.sqrt(np.mean(error ** 2)) <= 0.01 * np.sqrt(np.mean(ff.force ** 2))
+    if load == 'HangingMass':
+        assert np.ptp(trace.length) > 5e-3                      # the load moved
+
+
+def test_the_feed_forward_flow_is_the_chambers_balance(feed):
+    plant, ff = feed['HangingMass']
+    i = 700
+    rates = plant.rates(plant.state([ff.pressure[i]], ff.length[i], ff.length_rate[i]),
+                        [ff.command[i]])
+    assert rates.mass_flows[0] == pytest.approx(ff.mass_flow[i], rel=1e-9)
+    assert rates.rates[0] == pytest.approx(ff.pressure_rate[i], rel=1e-9)
+
+
+def test_a_target_past_the_valve_saturates_and_says_where(prototype):
+    plant = Plant(FlowValve(VALVE, 6e5), Isometric(0.095), prototype)
+    time = np.linspace(0.0, 0.1, 101)
+    ff = flow_feedforward(plant, time, 150.0 + 2e3 * time)       # 200 N in 0.1 s: fine
+    assert not ff.saturated.any()
+    fast = flow_feedforward(plant, time, 150.0 + 2e5 * time * (time < 0.002))
+    assert fast.saturated.any() and set(np.abs(fast.command[fast.saturated])) == {1.0}
+    far = flow_feedforward(plant, time, np.full(101, 1e5))       # beyond the supply
+    assert np.all(far.status == Status.UNREACHABLE) and np.all(np.isnan(far.command))
+
+
+def test_halving_the_fixed_step_changes_the_results_by_under_1e_4(feed):
+    for plant, ff in feed.values():
+        profile = table_profile(ff.time, ff.command)
+        runs = [simulate(plant, profile, ff.time[-1], ff.initial_state(plant),
+                         method='fixed', step=step) for step in (1e-3, 5e-4)]
+        for name in ('pressure', 'force', 'length'):
+            a, b = (getattr(run, name) for run in runs)
+            assert np.max(np.abs(a - b)) <= 1e-4 * np.max(np.abs(a)), name
+
+
+def test_a_regulator_step_brings_the_chamber_to_its_set_point(prototype):
+    plant = Plant(Regulator(VALVE, 0.02), Isometric(0.095), prototype)
+    trace = simulate(plant, step_profile(0.0, 3e5, 0.0), 0.5, method='fixed')
+    assert trace.pressure[-1, 0] == pytest.approx(3e5, rel=1e-6)
+    assert trace.force[-1, 0] == pytest.approx(solve_force(prototype, 3e5, 0.095).force,
+                                               rel=1e-6)
+    assert np.all(np.diff(trace.pressure[:, 0]) >= -1e-6)     # a fill does not overshoot
+    sine = simulate(plant, sine_profile(2e5, 5e4, 2.0), 0.2, plant.state([2e5]),
+                    method='fixed')
+    assert sine.ended is Status.OK and np.ptp(sine.pressure) > 1e4
