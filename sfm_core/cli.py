@@ -641,6 +641,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             _emit(DESIGN_COMMANDS[args.command](params, _with_output_defaults(args)), args)
             return 0
+        _print_record(record, args.json)
     except (UsageError, ValueError) as error:
         print(f'sfm: error: {error}', file=sys.stderr)
         return 2
@@ -650,7 +651,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:          # `sfm ... | head`: the reader has what it wanted
         sys.stderr.close()
         return 0
-    _print_record(record, args.json)
     # as the node publishes no force there, a record that does not say the pull is no answer
     return 0 if Status(int(record.status)).pull_known else 3
 

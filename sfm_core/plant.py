@@ -42,6 +42,7 @@ import numpy as np
 from .chamber import (AIR_GAS_CONSTANT, AMBIENT_PRESSURE, DEFAULT_EXPONENT, ROOM_TEMPERATURE,
                       muscle_point)
 from .joint import JointParameters
+from .parameter_file import PLANT_NODE_SETTINGS, FileSchema, load_file, load_parameters
 from .params import MuscleParameters
 from .results import Status
 from .valves import REFERENCE_DENSITY, Conductance, conductance, mass_flow
@@ -305,6 +306,10 @@ class Plant:
     def size(self) -> int:
         """The state vector's length."""
         return self._layout[4].stop
+
+    def position(self, y: np.ndarray) -> float:
+        """The load's position in the state ``y``: the length [m] or the angle [rad]."""
+        return float(y[self._layout[2]])
 
     def lengths(self, position: float) -> tuple[tuple, tuple]:
         """The muscles' lengths [m] at ``position`` and their slopes dl_i/dx."""
@@ -842,3 +847,58 @@ def _scales(plant, y0):
     scale[drawn] = 1e5 * math.pi * reference.end_cap_radius ** 2 * reference.initial_length / (
         AIR_GAS_CONSTANT * plant.temperature)
     return scale
+
+
+# -- the plant's parameters ------------------------------------------------------------
+
+def plant_from_settings(values) -> Plant:
+    """The plant of the plant node's settings (:data:`PLANT_NODE_SETTINGS`).
+
+    Their defaults stand for those ``values`` does not hold.
+
+    Raises
+    ------
+    ValueError
+        For a setting out of its range, or a muscle file that cannot be loaded (the
+        message names it).
+    """
+    settings = {setting.name: setting.default for setting in PLANT_NODE_SETTINGS}
+    unknown = set(values) - set(settings)
+    if unknown:
+        raise ValueError(f'unknown plant settings {sorted(unknown)}; declared: '
+                         f'{", ".join(settings)}')
+    settings.update(values)
+    for setting in PLANT_NODE_SETTINGS:
+        error = setting.error(settings[setting.name])
+        if error:
+            raise ValueError(error)
+    muscle = load_parameters(settings['muscle_file'] or None)
+    flow = conductance(settings['valve_conductance'], settings['valve_critical_ratio'],
+                       settings['valve_subsonic_index'])
+    valve: Valve = (Regulator(flow, settings['regulator_time_constant'],
+                              settings['supply_pressure'])
+                    if settings['valve'] == 'regulator'
+                    else FlowValve(flow, settings['supply_pressure']))
+    load: Load = (Isometric(settings['length']) if settings['load'] == 'isometric'
+                  else HangingMass(settings['mass'], settings['damping'],
+                                   settings['spring_stiffness'], settings['spring_length']))
+    return Plant(valve, load, muscle, settings['temperature'],
+                 settings['polytropic_exponent'], settings['ambient_pressure'])
+
+
+#: The plant node's file (``/**/plant_node: ros__parameters:``): config/plant.yaml.
+PLANT_FILE = FileSchema('plant_node', {}, PLANT_NODE_SETTINGS, plant_from_settings)
+
+
+def load_plant(path=None) -> Plant:
+    """The plant of a ROS 2 parameter file (``/**/plant_node``; config/plant.yaml default).
+
+    Raises
+    ------
+    ValueError
+        For a file refused by the rule of :mod:`sfm_core.parameter_file`.
+    """
+    if path is None:
+        from .params import prototype_file
+        path = prototype_file().with_name('plant.yaml')
+    return load_file(path, PLANT_FILE)

@@ -34,7 +34,8 @@ from .conversions import pressure_message
 from .node_support import OUTPUT_QOS, SENSOR_QOS
 
 TOPIC_TYPES = {'force': Float64, 'state': MuscleState, 'pressure_command': FluidPressure,
-               'torque': Float64, 'stiffness': Float64}
+               'torque': Float64, 'stiffness': Float64, 'pressure': FluidPressure,
+               'length': Float64}
 #: How long to wait for the node to appear [s]: discovery can take a few seconds.
 DISCOVERY_TIMEOUT = 10.0
 

@@ -1,0 +1,180 @@
+"""The ``plant_node``: a simulated muscle on its valve and load, as a rig's sensors see it.
+
+Relative names, so that the namespace places it beside the muscle node (``/muscle``):
+
+    subscriptions  pressure_command (sensor_msgs/FluidPressure; valve: regulator),
+                   valve_command (std_msgs/Float64, u in [-1, 1]; valve: flow)
+    publications   pressure (sensor_msgs/FluidPressure, as pressure_reference says:
+                   absolute by default), length (std_msgs/Float64, m), /diagnostics
+
+At ``publish_rate`` (1 kHz by default) it steps the plant (:class:`sfm_core.plant.Plant`)
+by one fixed Runge-Kutta step of 1 / publish_rate under the latest command (held between
+commands) and publishes the state, stamped. Its parameters are the core's
+:data:`~sfm_core.parameter_file.PLANT_NODE_SETTINGS` (the file's schema of ``sfm
+simulate`` too), with descriptors, checked at start-up and on every change; a change
+builds a new plant and starts it again from rest at ``initial_pressure``.
+
+A command that is not finite is refused (the last one is held); a set-point outside
+[0, supply_pressure] or a valve command outside [-1, 1] is held to its range. Where
+the state leaves the model (the status in the diagnostics says why: a wall past a half
+circle, fibres past their limit), the plant stops where it was and keeps publishing
+that last state: never a value that is not finite.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from sfm_core.parameter_file import PLANT_NODE_SETTINGS, ParameterFileError, check_settings
+from sfm_core.plant import PLANT_FILE, LeftModel, plant_from_settings
+
+from . import conversions
+from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, run
+
+NODE_NAME = PLANT_FILE.node_name
+
+
+class PlantNode(ModelNode):
+    """The plant in time: commands in, sensor messages out at a fixed rate."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, PLANT_NODE_SETTINGS, **kwargs)
+        self._settings = self._read_settings()
+        self._plant = plant_from_settings(self._plant_settings(self._settings))
+        self._restart()
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self._pressure_pub = self.create_publisher(FluidPressure, 'pressure', OUTPUT_QOS)
+        self._length_pub = self.create_publisher(Float64, 'length', OUTPUT_QOS)
+        guarded = self.guarded
+        self.create_subscription(FluidPressure, 'pressure_command',
+                                 guarded(self._on_pressure_command), SENSOR_QOS)
+        self.create_subscription(Float64, 'valve_command', guarded(self._on_valve_command),
+                                 SENSOR_QOS)
+        self._timer = self.create_timer(1.0 / self._settings['publish_rate'],
+                                        guarded(self._tick))
+        self.start_diagnostics()
+        self.get_logger().info(
+            f'simulating the muscle (l0 = {self._plant.muscle.initial_length} m) on a '
+            f'{self._settings["valve"]} valve, load {self._settings["load"]}, at '
+            f'{self._settings["publish_rate"]:g} Hz')
+
+    # -- parameters --------------------------------------------------------------------
+
+    def _read_settings(self):
+        return {s.name: self.get_parameter(s.name).value for s in PLANT_NODE_SETTINGS}
+
+    @staticmethod
+    def _plant_settings(settings):
+        node_only = ('pressure_reference', 'input_timeout')
+        return {k: v for k, v in settings.items() if k not in node_only}
+
+    def _restart(self):
+        """The plant at rest at the initial pressure, its command holding it there."""
+        start = self._settings['initial_pressure']
+        self._state = self._plant.at_rest([start])
+        self._command = start if self._plant.regulated else 0.0
+        self._time = 0.0
+        self._left = None          # the LeftModel error where the state left the model
+
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        """Accept a change only if the plant it makes is valid, else say why."""
+        changes = {p.name: p.value for p in parameters}
+        try:
+            check_settings(changes, PLANT_NODE_SETTINGS)
+            plant = plant_from_settings(self._plant_settings({**self._settings, **changes}))
+            plant.at_rest([changes.get('initial_pressure',
+                                       self._settings['initial_pressure'])])
+        except (ValueError, ParameterFileError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        self._settings = self._read_settings()
+        self._plant = plant_from_settings(self._plant_settings(self._settings))
+        self._restart()
+        if any(p.name == 'publish_rate' for p in parameters):
+            self._timer.cancel()
+            self._timer = self.create_timer(1.0 / self._settings['publish_rate'],
+                                            self.guarded(self._tick))
+        self.get_logger().info('parameters set, the plant starts again at rest: ' + ', '.join(
+            f'{p.name} = {p.value}' for p in parameters))
+
+    # -- commands ----------------------------------------------------------------------
+
+    def _on_pressure_command(self, message: FluidPressure) -> None:
+        if not self._plant.regulated:
+            self.warn('pressure_command ignored: the valve is a flow valve (valve_command)')
+            return
+        reading = conversions.gauge_pressure(message.fluid_pressure,
+                                             self._settings['pressure_reference'],
+                                             self._settings['ambient_pressure'])
+        if reading.error:
+            self.warn(f'pressure_command refused: {reading.error}')
+            return
+        self._command = self._held(reading.value, 'pressure_command', 'Pa')
+
+    def _on_valve_command(self, message: Float64) -> None:
+        if self._plant.regulated:
+            self.warn('valve_command ignored: the valve is a regulator (pressure_command)')
+            return
+        if not math.isfinite(message.data):
+            self.warn(f'valve_command {message.data!r} refused: not finite')
+            return
+        self._command = self._held(message.data, 'valve_command', '')
+
+    def _held(self, value: float, name: str, unit: str) -> float:
+        held = self._plant.held(value)[0]
+        if held != value:
+            low, high = self._plant.valve.command_range()
+            self.warn(f'{name} {value:g} {unit} held to the valve\'s range [{low:g}, '
+                      f'{high:g}]: {held:g}')
+        return held
+
+    # -- the clock ---------------------------------------------------------------------
+
+    def _tick(self) -> None:
+        if self._left is None:
+            step = 1.0 / self._settings['publish_rate']
+            try:
+                self._state = self._plant.step(self._state, (self._command,), self._time,
+                                               step)
+                self._time += step
+            except LeftModel as error:
+                self._left = error
+                self.get_logger().error(f'the plant left the model at t = {self._time:.6g}'
+                                        f' s: {error}; it holds its last state')
+        stamp = self.now()
+        pressure = float(self._state[0])
+        self._pressure_pub.publish(conversions.pressure_message(
+            pressure, self._settings['pressure_reference'],
+            self._settings['ambient_pressure'], stamp))
+        self._length_pub.publish(Float64(data=self._plant.lengths(
+            self._plant.position(self._state))[0][0]))
+
+    # -- diagnostics -------------------------------------------------------------------
+
+    def _diagnostic_values(self):
+        return (('time [s]', self._time), ('pressure [Pa]', float(self._state[0])),
+                ('length [m]', self._plant.lengths(self._plant.position(self._state))[0][0]),
+                ('command', self._command))
+
+    def _diagnosis(self):
+        if self._left is not None:
+            return DiagnosticStatus.ERROR, f'stopped: {self._left}'
+        return DiagnosticStatus.OK, f'simulating, t = {self._time:.3f} s'
+
+
+def main(args=None) -> int:
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
+    return run(PlantNode, PLANT_FILE, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
