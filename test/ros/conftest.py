@@ -15,7 +15,26 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402
 
-from rostest_support import NodeProcess, Probe  # noqa: E402
+from rostest_support import (NodeProcess, Probe, start_ros2cli_build,  # noqa: E402
+                             stop_ros2cli_build)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Start the ros2 CLI's build now, and run its tests last.
+
+    The build (1-3 min, once per clone) then runs beside the rest of the suite, whose
+    ROS tests mostly wait on the middleware, instead of before its own tests.
+    """
+    cli = [item for item in items if item.path.name == 'test_ros2cli.py']
+    if not cli:
+        return
+    items[:] = [item for item in items if item not in cli] + cli
+    start_ros2cli_build()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """A build still running when the session ends (an interrupted run) is stopped."""
+    stop_ros2cli_build()
 
 
 @pytest.fixture(scope='session')

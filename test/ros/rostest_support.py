@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -188,3 +189,43 @@ class Inputs:
 
 def _same(a, b):
     return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-12, abs=1e-9)
+
+
+# -- the ros2 command line, built from the workplace's sources ---------------------------
+
+#: The workplace's sources of the ros2 command line, and where this clone builds them.
+ROS2CLI_SOURCES = Path(os.environ.get('SFM_SHARED', ROOT.parent / 'shared')) / 'ros2cli'
+ROS2CLI_BUILT = ROOT / '.venv' / 'ros2cli'
+_ros2cli_build = {}
+
+
+def start_ros2cli_build() -> None:
+    """Start the build of shared/ros2cli into .venv/ros2cli in the background, if due."""
+    if _ros2cli_build or not (ROS2CLI_SOURCES / 'build.sh').exists() \
+            or not (ROOT / '.venv' / 'bin' / 'python').exists() \
+            or (ROS2CLI_BUILT / '.done').exists():
+        return
+    log = tempfile.TemporaryFile(mode='w+')
+    _ros2cli_build['process'] = subprocess.Popen(
+        ['bash', str(ROS2CLI_SOURCES / 'build.sh'), str(ROS2CLI_BUILT), str(ROOT)],
+        stdout=log, stderr=subprocess.STDOUT, text=True)
+    _ros2cli_build['log'] = log
+
+
+def ros2cli_build_result(timeout: float = 900.0):
+    """Wait for the background build; ``(exit code, output)``, or None if none started."""
+    process = _ros2cli_build.get('process')
+    if process is None:
+        return None
+    code = process.wait(timeout=timeout)
+    log = _ros2cli_build['log']
+    log.seek(0)
+    return code, log.read()
+
+
+def stop_ros2cli_build() -> None:
+    """Stop a build still running (a session that ends before its tests)."""
+    process = _ros2cli_build.get('process')
+    if process is not None and process.poll() is None:
+        process.terminate()
+        process.wait(timeout=30)

@@ -7,21 +7,23 @@ this workplace), or the clone has no .venv/ to build it over, the tests skip, sa
 why. The numbers the commands print are checked against the core.
 """
 
+import math
 import os
 import re
 import signal
 import subprocess
-from pathlib import Path
 
 import pytest
 
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
 from sfm_core import load_parameters, solve_force, solve_pressure
 from sfm_core.joint import joint_inverse, load_joint
-from rostest_support import ROOT, TIMEOUT
+from rostest_support import (ROOT, ROS2CLI_BUILT, ROS2CLI_SOURCES, TIMEOUT,
+                             ros2cli_build_result)
 
-SHARED = Path(os.environ.get('SFM_SHARED', ROOT.parent / 'shared'))
-SOURCES = SHARED / 'ros2cli'
-BUILT = ROOT / '.venv' / 'ros2cli'
+SOURCES, BUILT = ROS2CLI_SOURCES, ROS2CLI_BUILT
 
 
 @pytest.fixture(scope='module')
@@ -32,6 +34,11 @@ def ros2(ros_context):
                     'shared/ros2cli): the real-CLI tests need them')
     if not (ROOT / '.venv' / 'bin' / 'python').exists():
         pytest.skip(f'no .venv/ in {ROOT}: shared/ros2cli builds over scripts/setup\'s')
+    # started at collection (conftest.py), beside the rest of the suite; then checked
+    # (a finished build is reused, the script says so at once)
+    started = ros2cli_build_result()
+    if started is not None:
+        assert started[0] == 0, started[1]
     build = subprocess.run(['bash', str(SOURCES / 'build.sh'), str(BUILT), str(ROOT)],
                            capture_output=True, text=True, timeout=900)
     assert build.returncode == 0, build.stdout + build.stderr
@@ -130,6 +137,35 @@ def test_the_muscle_node_launched_as_the_readme_says(ros2, probe):
     finally:
         code, output = stop(launch)
     assert code == 0 and 'Traceback' not in output, output
+
+
+def test_the_muscle_and_its_simulation_launched_together(ros2, probe):
+    # plant.launch.py: a force target step brings the simulated pressure to the command
+    # and the force to the target; the plant's sensors are never other than finite
+    muscle = load_parameters()
+    launch = ros2.start('ros2 launch sfm_muscle plant.launch.py namespace:=cli_plant')
+    try:
+        forces = probe.collect(Float64, '/cli_plant/force')
+        pressures = probe.collect(FluidPressure, '/cli_plant/pressure')
+        commands = probe.collect(FluidPressure, '/cli_plant/pressure_command')
+        probe.wait_for(lambda: len(forces) > 10, 'the simulated muscle\'s forces')
+        assert forces[-1].data == 0.0                       # at rest at 0 Pa: slack
+        target = probe.connected(probe.create_publisher(
+            Float64, '/cli_plant/force_target', 10), 'the muscle node subscribed')
+        probe.wait_for(lambda: commands, 'a pressure command',
+                       again=lambda: target.publish(Float64(data=400.0)))
+        commanded = commands[-1].fluid_pressure - 101325.0
+        assert commanded == solve_pressure(muscle, 400.0, 0.095).pressure
+        probe.wait_for(lambda: abs(pressures[-1].fluid_pressure - 101325.0 - commanded)
+                       <= 1e-2 * commanded and abs(forces[-1].data - 400.0) <= 4.0,
+                       'the simulated pressure at the command, the force at 400 N')
+        probe.settle(0.5)                                   # and settled there
+        assert forces[-1].data == pytest.approx(400.0, rel=1e-6)
+        assert all(math.isfinite(m.fluid_pressure) for m in pressures)
+    finally:
+        code, output = stop(launch)
+    assert code == 0 and 'Traceback' not in output, output
+    assert 'simulating the muscle' in output and 'serving the muscle model' in output
 
 
 def test_the_joint_node_launched_as_the_readme_says(ros2, probe):

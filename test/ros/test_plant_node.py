@@ -1,0 +1,108 @@
+"""The plant node: a simulated muscle whose sensor messages the muscle node serves."""
+
+import math
+import subprocess
+
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from sfm_core import load_parameters, solve_force
+from rostest_support import AMBIENT, CONFIG, EXECUTABLE, NodeProcess
+
+PLANT = [str(EXECUTABLE.with_name('plant_node'))]
+PLANT_FILE = CONFIG.with_name('plant.yaml')
+
+
+@pytest.fixture(scope='module')
+def plant_node(ros_context):
+    """The plant in /plant: the prototype on a regulator, held at 95 mm."""
+    node = NodeProcess('/plant', params_file=PLANT_FILE, command=PLANT)
+    yield node
+    code, output = node.stop()
+    assert code == 0, f'plant_node exited with {code}:\n{output}'
+
+
+def latest(box):
+    return box[-1] if box else None
+
+
+def test_it_streams_the_rigs_sensors_at_rest(plant_node, probe):
+    pressures = probe.collect(FluidPressure, '/plant/pressure')
+    lengths = probe.collect(Float64, '/plant/length')
+    probe.wait_for(lambda: len(pressures) >= 200 and len(lengths) >= 200, 'sensor messages')
+    assert all(m.fluid_pressure == AMBIENT for m in pressures)    # absolute, at rest: 0 Pa
+    assert all(m.data == 0.095 for m in lengths)
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in pressures]
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])) and stamps[0] > 0
+
+
+def test_a_pressure_command_fills_the_chamber_to_it(plant_node, probe):
+    pressures = probe.collect(FluidPressure, '/plant/pressure')
+    command = probe.connected(probe.create_publisher(FluidPressure, '/plant/pressure_command',
+                                                     10), 'the plant subscribed')
+    probe.wait_for(lambda: pressures and abs(pressures[-1].fluid_pressure - AMBIENT - 2e5)
+                   < 1e-3, 'the chamber at 2 bar',
+                   again=lambda: command.publish(FluidPressure(fluid_pressure=AMBIENT + 2e5)))
+    # a command that is not finite, or below ambient, is refused: the last one holds
+    for bad in (math.nan, math.inf, -5.0):
+        command.publish(FluidPressure(fluid_pressure=bad))
+    probe.settle(0.3)
+    assert all(math.isfinite(m.fluid_pressure) for m in pressures)
+    assert abs(pressures[-1].fluid_pressure - AMBIENT - 2e5) < 1e-3
+
+
+def test_it_refuses_a_bad_parameter_naming_it(plant_node, probe):
+    for name, value, reason in (('mass', -2.0, 'mass = -2.0'),
+                                ('valve_conductance', 0.0, 'valve_conductance'),
+                                ('valve_critical_ratio', 1.0, 'valve_critical_ratio'),
+                                ('polytropic_exponent', math.nan, 'polytropic_exponent')):
+        request = SetParameters.Request(parameters=[Parameter(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                            double_value=value))])
+        result = probe.call(SetParameters, '/plant/plant_node/set_parameters', request)
+        assert not result.results[0].successful, name
+        assert reason in result.results[0].reason or 'range' in result.results[0].reason, (
+            name, result.results[0].reason)
+
+
+@pytest.mark.parametrize('argument, reason', [
+    ('mass:=-2.0', 'mass'), ('valve_conductance:=0.0', 'valve_conductance'),
+    ('valve_critical_ratio:=1.0', 'valve_critical_ratio'), ('valve:=pneumatic', 'valve'),
+    ('muscle_file:=/no/such.yaml', 'does not exist')])
+def test_it_refuses_to_start_with_a_bad_parameter_in_one_line(ros_context, argument,
+                                                              reason):
+    node = NodeProcess('/bad_plant', '-p', argument, params_file=PLANT_FILE, command=PLANT)
+    try:
+        code = node.process.wait(timeout=30)
+        output = node.process.stdout.read()
+    except subprocess.TimeoutExpired:          # it started: stop it, and fail below
+        code, output = node.stop()
+    assert code == 2, output
+    fatal = [line for line in output.splitlines() if 'FATAL' in line]
+    assert len(fatal) == 1 and reason in fatal[0] and 'Traceback' not in output, output
+
+
+def test_the_muscle_node_serves_the_simulated_muscle(ros_context, probe):
+    # the loop of scripts/run: a force target, its pressure command, the plant's fill,
+    # and the force the muscle node publishes for the plant's pressure and length
+    plant = NodeProcess('/loop', params_file=PLANT_FILE, command=PLANT)
+    muscle = NodeProcess('/loop')
+    try:
+        forces = probe.collect(Float64, '/loop/force')
+        probe.wait_for(lambda: len(forces) > 10, 'forces of the simulated muscle')
+        target = probe.connected(probe.create_publisher(Float64, '/loop/force_target', 10),
+                                 'the muscle node subscribed')
+        probe.wait_for(lambda: abs(forces[-1].data - 150.0) < 1e-6 * 150.0,
+                       'the simulated muscle at 150 N',
+                       again=lambda: target.publish(Float64(data=150.0)))
+        pressures = probe.collect(FluidPressure, '/loop/pressure')
+        probe.wait_for(lambda: pressures, 'the plant\'s pressure')
+        gauge = pressures[-1].fluid_pressure - AMBIENT
+        assert solve_force(load_parameters(), gauge, 0.095).force == pytest.approx(
+            150.0, rel=1e-6)
+    finally:
+        results = [plant.stop(), muscle.stop()]
+    assert all(code == 0 for code, _ in results), results
