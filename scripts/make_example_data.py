@@ -1,5 +1,9 @@
 #!/usr/bin/env python3
-"""Write docs/data/synthetic_measurements.csv: SYNTHETIC measurements for `sfm fit`.
+"""Write the example data of the docs: SYNTHETIC, made here, never measured.
+
+docs/data/synthetic_measurements.csv, measurements for `sfm fit`; and
+docs/data/force_trajectory.csv, a force target for `sfm feedforward`: 150 N + 100 N
+sin(2 pi t) over 2 s, a row each 10 ms.
 
     .venv/bin/python scripts/make_example_data.py
 
@@ -20,6 +24,7 @@ import numpy as np
 from sfm_core import load_parameters, solve_force
 
 OUT = Path(__file__).resolve().parents[1] / 'docs' / 'data' / 'synthetic_measurements.csv'
+TRAJECTORY = OUT.with_name('force_trajectory.csv')
 TRUE = {'rubber_youngs_modulus': 1.5e6, 'fibre_youngs_modulus': 5.0e10}
 NOISE = 0.01
 SEED = 2026
@@ -41,6 +46,13 @@ def main() -> int:
         writer.writerow(['pressure', 'contraction', 'force'])
         writer.writerows(rows)
     print(f'wrote {len(rows)} synthetic rows to {OUT}')
+    times = np.round(np.arange(201) * 0.01, 2)
+    with TRAJECTORY.open('w', newline='') as handle:
+        writer = csv.writer(handle, lineterminator='\n')
+        writer.writerow(['time_s', 'force_N'])
+        writer.writerows([f'{t:g}', f'{150.0 + 100.0 * np.sin(2 * np.pi * t):.6f}']
+                         for t in times)
+    print(f'wrote {len(times)} rows of a force target to {TRAJECTORY}')
     return 0
 
 

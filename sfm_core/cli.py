@@ -37,6 +37,7 @@ from .results import Equilibrium, Status, input_error
 from .length import solve_length
 from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_pressure
 from .units import argument_type as _quantity, parse_quantity
+from .cli_plant import PLANT_COMMANDS, Failed as PlantFailed, add_parsers as add_plant_parsers
 
 logger = logging.getLogger('sfm')
 
@@ -161,6 +162,7 @@ def _parser() -> argparse.ArgumentParser:
                                   help="the paper's Figs. 4 and 7-11 as PNG files")
     figures.add_argument('--out', required=True, metavar='DIR')
     _joint_parser(commands, output)
+    add_plant_parsers(commands, common, output)
     return parser
 
 
@@ -638,6 +640,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == 'length':
             _check_inputs(pressure=args.pressure, force=args.force)
             record = solve_length(params, args.pressure, args.force)
+        elif args.command in PLANT_COMMANDS:
+            try:
+                _emit(PLANT_COMMANDS[args.command](params, args), args)
+            except PlantFailed as failed:       # the run's table, and exit 3
+                _emit(failed.args[0], args)
+                print(f'sfm: {failed.args[0].extra.get("message", "no full answer")}',
+                      file=sys.stderr)
+                return 3
+            return 0
         else:
             _emit(DESIGN_COMMANDS[args.command](params, _with_output_defaults(args)), args)
             return 0

@@ -618,8 +618,8 @@ class Trace:
             for i, prefix in enumerate(prefixes):
                 suffix = f'_{unit}' if unit else ''
                 columns[f'{prefix}{name}{suffix}'] = getattr(self, name)[:, i]
-        position = 'angle_rad' if chambers == 2 else 'position_m'
-        columns[position] = self.position
+        if chambers == 2:
+            columns['angle_rad'] = self.position
         columns['air_used_normal_litres'] = self.air_used
         return columns
 

@@ -244,3 +244,27 @@ def plot_joint_region(regions, path, title='') -> Path:
     axes.grid(True, alpha=0.3)
     _legend(axes, columns=3)
     return _save(figure, path)
+
+
+def plot_trace(trace, path, title='') -> Path:
+    """A simulation's time series (:class:`sfm_core.plant.Trace`): four panels.
+
+    The chambers' gauge pressures [bar], the pulls [N], the lengths [mm] and the mass
+    flows [g/s] over time [s], one line per chamber.
+    """
+    plt = _pyplot()
+    figure, panels = plt.subplots(4, 1, figsize=(7.0, 8.0), sharex=True)
+    series = [(trace.pressure / BAR, 'gauge pressure [bar]'), (trace.force, 'pull [N]'),
+              (trace.length * 1e3, 'length [mm]'), (trace.mass_flow * 1e3, 'mass flow [g/s]')]
+    names = ['muscle'] if trace.pressure.shape[1] == 1 else ['flexor', 'extensor']
+    for axes, (values, label) in zip(panels, series):
+        for column, name in enumerate(names):
+            axes.plot(trace.time, values[:, column], label=name)
+        axes.set_ylabel(label)
+        axes.grid(True, alpha=0.3)
+    panels[-1].set_xlabel('time [s]')
+    if len(names) > 1:
+        _legend(panels[-1])
+    if title:
+        panels[0].set_title(title)
+    return _save(figure, path)

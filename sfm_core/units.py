@@ -24,6 +24,7 @@ UNITS = {
     'torque': {'Nm': 1.0, 'N m': 1.0},
     'stiffness': {'Nm/rad': 1.0, 'N m/rad': 1.0},
     'ratio': {'': 1.0, '%': 1e-2},
+    'time': {'s': 1.0, 'ms': 1e-3},
 }
 #: A bare pressure below this [Pa] is more likely bar or kPa than Pa: sfm says so.
 HINT_BELOW = 100.0

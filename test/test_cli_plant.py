@@ -1,0 +1,88 @@
+"""``sfm simulate`` and ``sfm feedforward``: the plant on the command line."""
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sfm_core import solve_force, solve_pressure
+from sfm_core.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAJECTORY = ROOT / 'docs' / 'data' / 'force_trajectory.csv'
+
+
+def run(capsys, *argv, code=0):
+    assert main(list(argv)) == code, capsys.readouterr()
+    return capsys.readouterr()
+
+
+def read_csv(path):
+    with open(path, newline='') as handle:
+        rows = list(csv.DictReader(handle))
+    return {name: np.array([float(row[name]) for row in rows]) for name in rows[0]}
+
+
+def test_a_regulator_step_fills_the_muscle_to_the_models_force(capsys, prototype):
+    out = run(capsys, 'simulate', '--step', '3bar', '--duration', '0.5', '--json').out
+    table = json.loads(out)
+    last = dict(zip(table['columns'], table['rows'][-1]))
+    assert table['ended'] == 'ok' and len(table['rows']) == 501
+    assert last['pressure_Pa'] == pytest.approx(3e5, rel=1e-6)
+    assert last['force_N'] == pytest.approx(solve_force(prototype, 3e5, 0.095).force,
+                                            rel=1e-5)
+    assert 0.3 < last['air_used_normal_litres'] == table['air used [normal litres]'] < 0.4
+
+
+def test_the_feed_forward_drives_the_simulated_flow_valve_along_the_target(
+        capsys, tmp_path, prototype):
+    # the user's route: a force target (CSV) -> its valve commands -> a run of them
+    commands = tmp_path / 'feed.csv'
+    run(capsys, 'feedforward', str(TRAJECTORY), '--with', 'valve=flow', '--out',
+        str(commands))
+    feed = read_csv(commands)
+    assert feed['saturated'].sum() == 0 and feed['command'].min() < 0 < feed['command'].max()
+    assert feed['pressure_Pa'][0] == solve_pressure(prototype, 150.0, 0.095).pressure
+    profile = tmp_path / 'commands.csv'
+    with profile.open('w', newline='') as handle:
+        writer = csv.writer(handle)
+        writer.writerow(['time_s', 'command'])
+        writer.writerows(zip(feed['time_s'], feed['command']))
+    trace = tmp_path / 'trace.csv'
+    run(capsys, 'simulate', '--with', 'valve=flow', '--with',
+        f'initial_pressure={float(feed["pressure_Pa"][0])!r}', '--commands', str(profile),
+        '--duration', '2', '--rate', '100', '--out', str(trace))
+    result = read_csv(trace)
+    target = np.interp(result['time_s'], feed['time_s'], feed['force_N'])
+    error = np.sqrt(np.mean((result['force_N'] - target) ** 2))
+    # the commands are sampled at 10 ms, linear between: within 1 % of the target's rms
+    assert error <= 0.01 * np.sqrt(np.mean(target ** 2))
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['simulate', '--step', '9bar'], '--step 900000: expected a set-point [Pa] in [0, 600000]'),
+    (['simulate', '--with', 'mass=-1', '--step', '1bar'], 'mass = -1.0'),
+    (['simulate', '--with', 'valve=flow', '--step', '2'], 'valve command u in [-1, 1]'),
+    (['simulate', '--sine', '1bar:2bar'], 'MEAN:AMPLITUDE:HZ'),
+    (['simulate', '--step', '1bar', '--duration', '-1'], 'duration = -1.0'),
+    (['simulate', '--commands', '/no/such.csv'], 'cannot read it'),
+    (['feedforward', str(TRAJECTORY)], '--with valve=flow'),
+])
+def test_bad_input_is_refused_in_one_line_naming_it(capsys, argv, message):
+    err = run(capsys, *argv, code=2).err
+    assert message in err and err.count('\n') == 1, err
+
+
+def test_a_run_that_leaves_the_model_prints_it_and_exits_3(capsys):
+    # 3 bar lifts 2 kg until the wall would wrap past a half circle
+    result = run(capsys, 'simulate', '--with', 'load=mass', '--ramp', '3bar', '--duration',
+                 '2', code=3)
+    assert 'ended: no_equilibrium' in result.out and 'chamber 0' in result.err
+
+
+def test_an_unknown_setting_is_refused_with_the_names(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(['simulate', '--with', 'mas=2', '--step', '1bar'])
+    assert stop.value.code == 2 and 'mass' in capsys.readouterr().err
