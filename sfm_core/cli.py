@@ -9,6 +9,9 @@
     sfm fit DATA.csv [--out FILE.yaml]         calibrate E*s and Ef*Af on measurements
     sfm mckibben                               beside a McKibben muscle of the same radius
     sfm figures --out DIR                      the paper's Figs. 4 and 7-11 as PNG files
+    sfm joint forward|inverse|map              the antagonistic joint
+    sfm simulate --step P [--with k=v]         the muscle on its valve and load, in time
+    sfm feedforward TARGET.csv                 a flow valve's commands for a force target
 
 Each takes ``--params FILE`` (default: the prototype), ``--set name=value`` overrides
 and ``--json``; the tables also ``--csv`` and ``--plot FILE.png``. SI units in and out.

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from sfm_core import solve_length
+from rostest_support import CONFIG, EXECUTABLE, NodeProcess
 from test_build import check_installed
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -86,15 +88,34 @@ def test_the_tour_of_the_design_tool(tmp_path):
     assert 'usage: sfm' in output
 
 
-def test_the_tour_of_the_node(muscle_node):
-    # the node as scripts/run serves it (namespace /muscle, the prototype)
+@pytest.fixture
+def served(muscle_node):
+    """The nodes as scripts/run serves them: the muscle node and the plant in /muscle."""
+    plant = NodeProcess('/muscle', '-p', f'muscle_file:={CONFIG}',
+                        params_file=CONFIG.with_name('plant.yaml'),
+                        command=[str(EXECUTABLE.with_name('plant_node'))])
+    yield
+    code, output = plant.stop()
+    assert code == 0, output
+
+
+def test_the_tour_of_the_node(served):
     lines = [json.loads(line) for line in tour('node').splitlines() if line.startswith('{')]
     forces = [line['data'] for line in lines if set(line) == {'data'}]
-    assert len(forces) == 3 and all(f == pytest.approx(1859.5748548907684) for f in forces)
+    assert len(forces) == 4 and forces[:3] == [0.0, 0.0, 0.0]
+    assert forces[3] == pytest.approx(500.0, rel=1e-6)
     inverse = next(line for line in lines if 'pressure' in line and 'success' in line)
     assert inverse['success'] and inverse['pressure'] == pytest.approx(68959.13497, rel=1e-9)
     target = next(line for line in lines if 'force_target' in line)
     assert target['gauge_pressure'] > 0 and target['reference'] == 'absolute'
+
+
+def test_the_tour_of_the_plant(prototype):
+    output = tour('plant')
+    assert 'ended: ok' in output and 'saturated: none' in output
+    assert '0.0824317' in output                   # the length solve_length gives
+    static = solve_length(prototype, 1e5, 2.0 * 9.80665)
+    assert static.length == pytest.approx(0.0824317, rel=1e-6)
 
 
 def test_the_python_block_gives_the_values_its_comments_say():

@@ -1,0 +1,148 @@
+"""Benchmark of the plant: simulated time against wall time, and the plant node's clock.
+
+    .venv/bin/python bench/bench_plant.py [--seconds 10]
+
+1. One second of simulated time at 1 kHz output, the prototype at 95 mm on its
+   regulator (a 3 bar step) and lifting 2 kg (a 1 bar step), by the fixed-step scheme
+   the plant node uses (one Runge-Kutta step a sample), against real time (1 s; the
+   target is 10x real time, 0.1 s) and against scipy's Radau on the same equations.
+2. The plant node at 1 kHz for ``--seconds``: the period between its pressure messages
+   as they arrive (p50, p99) and how many of the expected ones came, against a bare
+   rclpy node whose 1 kHz timer publishes the same message and does nothing else.
+"""
+
+import argparse
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import rclpy  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import FluidPressure  # noqa: E402
+
+from sfm_core import load_parameters  # noqa: E402
+from sfm_core.plant import (HangingMass, Isometric, Plant, Regulator, simulate,  # noqa: E402
+                            step_profile)
+from sfm_core.valves import conductance  # noqa: E402
+from sfm_ros.node_support import SENSOR_QOS  # noqa: E402
+
+import report  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: The baseline node: a 1 kHz timer that publishes a FluidPressure and nothing else.
+TICKER = '''
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from sensor_msgs.msg import FluidPressure
+from sfm_ros.node_support import OUTPUT_QOS
+rclpy.init()
+node = rclpy.create_node('ticker')
+publisher = node.create_publisher(FluidPressure, 'pressure', OUTPUT_QOS)
+node.create_timer(0.001, lambda: publisher.publish(FluidPressure(fluid_pressure=101325.0)))
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+'''
+
+
+def best_of(count, run):
+    """The least wall time [s] of ``count`` runs of ``run()``."""
+    times = []
+    for _ in range(count):
+        begin = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - begin)
+    return min(times)
+
+
+def simulation_rows():
+    """Time one simulated second of each case; the report's rows."""
+    muscle = load_parameters()
+    valve = Regulator(conductance(4e-9, 0.3), 0.02, 6e5)
+    cases = [('isometric at 95 mm, a 3 bar step', Plant(valve, Isometric(0.095), muscle),
+              [0.0], step_profile(0.0, 3e5, 0.1)),
+             ('2 kg hanging, a 1 bar step', Plant(valve, HangingMass(2.0, 50.0), muscle),
+              [0.0], step_profile(0.0, 1e5, 0.1))]
+    rows = []
+    for name, plant, start, profile in cases:
+        initial = plant.at_rest(start)
+        fixed = best_of(5, lambda: simulate(plant, profile, 1.0, initial, method='fixed'))
+        stiff = best_of(1, lambda: simulate(plant, profile, 1.0, initial, method='Radau'))
+        print(f'{name}: fixed-step {fixed:.3f} s, Radau {stiff:.3f} s, for 1 s simulated')
+        rows.append((f'1 s simulated at 1 kHz, fixed step, {name}', f'{fixed:.3f} s',
+                     f'real time 1 s; Radau {stiff:.2f} s', f'{1.0 / fixed:.1f}x real time',
+                     '<= 0.1 s'))
+    return rows
+
+
+class Listener(Node):
+    """Records when each pressure message of a namespace arrives."""
+
+    def __init__(self, namespace):
+        super().__init__('bench_listener')
+        self.arrivals = []
+        self.create_subscription(FluidPressure, f'{namespace}/pressure',
+                                 lambda _: self.arrivals.append(time.perf_counter()),
+                                 SENSOR_QOS)
+
+
+def periods(command, namespace, seconds):
+    """Start ``command`` in ``namespace``; (p50, p99) [ms] of its periods, and the count."""
+    process = subprocess.Popen([*command, '--ros-args', '-r', f'__ns:={namespace}'],
+                               start_new_session=True, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    listener = Listener(namespace)
+    try:
+        deadline = time.monotonic() + 20
+        while len(listener.arrivals) < 500:             # up and streaming
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'{namespace}: no stream')
+            rclpy.spin_once(listener, timeout_sec=0.05)
+        listener.arrivals.clear()
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            rclpy.spin_once(listener, timeout_sec=0.01)
+        arrivals = list(listener.arrivals)
+    finally:
+        os.killpg(process.pid, signal.SIGINT)
+        process.wait(timeout=10)
+        listener.destroy_node()
+    gaps = sorted(b - a for a, b in zip(arrivals, arrivals[1:]))
+    return (statistics.median(gaps) * 1e3, gaps[int(0.99 * len(gaps))] * 1e3,
+            len(arrivals) / seconds)
+
+
+def main():
+    """Run both benches, print them and write their rows to docs/benchmarks.md."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--seconds', type=float, default=10.0)
+    args = parser.parse_args()
+    rows = simulation_rows()
+    rclpy.init()
+    plant = periods([str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'plant_node'),
+                     '--ros-args', '--params-file', str(ROOT / 'config' / 'plant.yaml')],
+                    '/bench_plant', args.seconds)
+    ticker = periods([sys.executable, '-c', TICKER], '/bench_ticker', args.seconds)
+    rclpy.shutdown()
+    print(f'plant node: period p50 {plant[0]:.3f} ms, p99 {plant[1]:.3f} ms, '
+          f'{plant[2]:.0f} messages/s; bare 1 kHz timer: p50 {ticker[0]:.3f} ms, '
+          f'p99 {ticker[1]:.3f} ms, {ticker[2]:.0f} messages/s')
+    rows.append((f'plant_node at 1 kHz, {args.seconds:g} s: period p50 / p99, rate',
+                 f'{plant[0]:.3f} / {plant[1]:.3f} ms, {plant[2]:.0f}/s',
+                 f'bare 1 kHz timer {ticker[0]:.3f} / {ticker[1]:.3f} ms, {ticker[2]:.0f}/s',
+                 f'{plant[1] / ticker[1]:.2f}x p99', 'p99 <= 2 ms'))
+    report.record('bench_plant', rows)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
