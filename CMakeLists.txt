@@ -14,6 +14,7 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MuscleState.msg"
   "msg/JointTarget.msg"
+  "msg/ForceTarget.msg"
   "srv/InversePressure.srv"
   "srv/JointPressures.srv"
   "srv/PredictForce.srv"

@@ -21,7 +21,7 @@ from .chamber import AIR_GAS_CONSTANT, muscle_point
 from .plant import GRAVITY, FlowValve, HangingMass, Isometric, Plant
 from .results import Status
 from .solve import solve_pressure
-from .valves import flow_valve_command
+from .valves import FlowCommand, flow_valve_command
 
 
 class FeedForward(NamedTuple):
@@ -60,6 +60,26 @@ class FeedForward(NamedTuple):
     def initial_state(self, plant: Plant) -> np.ndarray:
         """The plant's state at the trajectory's start (its pressure, length and rate)."""
         return plant.state([self.pressure[0]], self.length[0], self.length_rate[0])
+
+
+def valve_command_at(plant: Plant, pressure: float, pressure_rate: float, length: float,
+                     length_rate: float = 0.0) -> tuple[float, FlowCommand]:
+    """The mass flow [kg/s] and the flow valve's command that move the chamber so.
+
+    At the gauge ``pressure`` [Pa] rising at ``pressure_rate`` [Pa/s], the muscle at
+    ``length`` [m] moving at ``length_rate`` [m/s]: q from the chamber's balance (the
+    module's docstring), u from the plant's :class:`FlowValve` (saturated at +-1). NaN
+    where the state has no volume.
+    """
+    gas = AIR_GAS_CONSTANT * plant.temperature
+    n, ambient = plant.exponent, plant.ambient
+    point = muscle_point(plant.muscle, pressure, length)
+    absolute = pressure + ambient
+    flow = ((point.volume + n * absolute * point.volume_per_pressure) * pressure_rate / n
+            + absolute * point.volume_per_length * length_rate) / gas
+    valve = plant.valve
+    return flow, flow_valve_command(valve.conductance, flow, valve.supply_pressure + ambient,
+                                    absolute, ambient, plant.temperature)
 
 
 def load_lengths(load: HangingMass, time: np.ndarray, force: np.ndarray,
@@ -140,22 +160,14 @@ def flow_feedforward(plant: Plant, time: Sequence[float], force: Sequence[float]
     record = solve_pressure(plant.muscle, force, lengths, bound)
     pressure = np.asarray(record.pressure, dtype=float)
     pressure_rate = np.gradient(pressure, time, edge_order=2)
-    gas = AIR_GAS_CONSTANT * plant.temperature
-    n, ambient = plant.exponent, plant.ambient
-    supply = valve.supply_pressure + ambient
     count = len(time)
     flow, command = np.full(count, math.nan), np.full(count, math.nan)
     saturated = np.zeros(count, dtype=bool)
     for i in range(count):
-        if not math.isfinite(pressure_rate[i]):
-            continue
-        point = muscle_point(plant.muscle, float(pressure[i]), float(lengths[i]))
-        absolute = float(pressure[i]) + ambient
-        flow[i] = ((point.volume + n * absolute * point.volume_per_pressure)
-                   * pressure_rate[i] / n
-                   + absolute * point.volume_per_length * length_rate[i]) / gas
-        command[i], saturated[i] = flow_valve_command(valve.conductance, flow[i], supply,
-                                                      absolute, ambient, plant.temperature)
+        if math.isfinite(pressure_rate[i]):
+            flow[i], (command[i], saturated[i]) = valve_command_at(
+                plant, float(pressure[i]), float(pressure_rate[i]), float(lengths[i]),
+                float(length_rate[i]))
     status = np.asarray(record.status, dtype=np.int8)
     status = np.where(np.isfinite(command) | (status != Status.OK), status,
                       np.int8(Status.UNREACHABLE)).astype(np.int8)

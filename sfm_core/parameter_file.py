@@ -58,11 +58,29 @@ INPUT_SETTINGS = (
             'age [s] after which an input counts as stale: the diagnostics say so, and no '
             'command is computed from it until a fresh one arrives', 1e-3, 3600.0),
 )
+#: A flow valve and the air it feeds: the plant's, and the muscle node's for the
+#: feed-forward of a flow valve (one schema for both).
+VALVE_SETTINGS = (
+    Setting('valve_conductance', 4e-9, "the valve's sonic conductance C, fully open, by "
+            'ISO 6358-1 [m^3/(s Pa)]', 1e-13, 1e-3),
+    Setting('valve_critical_ratio', 0.3, "the valve's critical pressure ratio b [1]", 0.0,
+            0.999),
+    Setting('valve_subsonic_index', 0.5, "the valve's subsonic index m [1]", 0.01, 10.0),
+    Setting('supply_pressure', 6e5, "the supply's gauge pressure [Pa]", 1.0, 1e8),
+    Setting('temperature', 293.15, "the air's temperature [K]", 1.0, 2000.0),
+    Setting('polytropic_exponent', 1.2, 'n of the polytropic law, 1 (isothermal) to 1.4 '
+            '(adiabatic) [1]', 1.0, 1.4),
+)
 #: The muscle node's settings.
 MUSCLE_NODE_SETTINGS = (
     *INPUT_SETTINGS,
     Setting('max_pressure', 1.0e6,
             'highest gauge pressure [Pa] the inverse solves may ask for', 1.0, 1e8),
+    Setting('valve', 'regulator', "the muscle's valve: 'regulator' (pressure_command for "
+            "each force_target) or 'flow' (also a valve_command for each stamped "
+            'force_trajectory target, by the valve settings below)',
+            choices=('regulator', 'flow')),
+    *VALVE_SETTINGS,
 )
 #: The plant node's settings (the simulated muscle's valve, load and air): also the
 #: ``sfm simulate`` and ``sfm feedforward`` options' schema (:func:`sfm_core.plant.
@@ -73,12 +91,7 @@ PLANT_NODE_SETTINGS = (
     Setting('valve', 'regulator', "the valve: 'regulator' (takes pressure_command) or "
             "'flow' (a proportional flow valve, takes valve_command in [-1, 1])",
             choices=('regulator', 'flow')),
-    Setting('valve_conductance', 4e-9, "the valve's sonic conductance C, fully open, by "
-            'ISO 6358-1 [m^3/(s Pa)]', 1e-13, 1e-3),
-    Setting('valve_critical_ratio', 0.3, "the valve's critical pressure ratio b [1]", 0.0,
-            0.999),
-    Setting('valve_subsonic_index', 0.5, "the valve's subsonic index m [1]", 0.01, 10.0),
-    Setting('supply_pressure', 6e5, "the supply's gauge pressure [Pa]", 1.0, 1e8),
+    *VALVE_SETTINGS,
     Setting('regulator_time_constant', 0.02, "the regulator's time constant [s]", 1e-5,
             100.0),
     Setting('load', 'isometric', "the load: 'isometric' (held at length) or 'mass' (a "
@@ -89,9 +102,6 @@ PLANT_NODE_SETTINGS = (
     Setting('damping', 50.0, "the load's damping [N s/m]", 0.0, 1e9),
     Setting('spring_stiffness', 0.0, 'the spring beside the muscle [N/m]', 0.0, 1e12),
     Setting('spring_length', 0.0, "the spring's relaxed length [m]", 0.0, 100.0),
-    Setting('temperature', 293.15, "the air's temperature [K]", 1.0, 2000.0),
-    Setting('polytropic_exponent', 1.2, 'n of the polytropic law, 1 (isothermal) to 1.4 '
-            '(adiabatic) [1]', 1.0, 1.4),
     Setting('initial_pressure', 0.0, "the chamber's gauge pressure at the start [Pa]", 0.0,
             1e8),
     Setting('publish_rate', 1000.0, 'the rate of the sensor messages and of the fixed-step '

@@ -3,9 +3,12 @@
 Relative names, so that the namespace places it (``/muscle/force`` ...):
 
     subscriptions  pressure (sensor_msgs/FluidPressure), length (std_msgs/Float64, m),
-                   force_target (std_msgs/Float64, N)
+                   force_target (std_msgs/Float64, N),
+                   force_trajectory (sfm_muscle/ForceTarget; valve: flow)
     publications   force (std_msgs/Float64, N), state (sfm_muscle/MuscleState),
-                   pressure_command (sensor_msgs/FluidPressure), /diagnostics
+                   pressure_command (sensor_msgs/FluidPressure),
+                   valve_command (std_msgs/Float64, u in [-1, 1]; valve: flow),
+                   /diagnostics
     services       inverse_pressure (sfm_muscle/InversePressure),
                    predict_force (sfm_muscle/PredictForce)
 
@@ -26,10 +29,13 @@ from std_msgs.msg import Float64
 
 from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, load_parameters, solve_force,
                       solve_pressure)
+from sfm_core.feedforward import valve_command_at
 from sfm_core.parameter_file import MUSCLE_FILE, MUSCLE_NODE_SETTINGS, check_settings
 from sfm_core.params import SPECS_BY_NAME
+from sfm_core.plant import FlowValve, Isometric, Plant
+from sfm_core.valves import conductance
 from sfm_core.results import input_error
-from sfm_muscle.msg import MuscleState
+from sfm_muscle.msg import ForceTarget, MuscleState
 from sfm_muscle.srv import InversePressure, PredictForce
 
 from . import conversions
@@ -52,6 +58,7 @@ class MuscleNode(ModelNode):
         self._muscle = self._muscle_from_parameters()
         self._read_settings()
         check_settings(self._settings, NODE_SETTINGS)    # refused at start, with the reason
+        self._valve_plant = self._make_valve_plant(self._muscle, self._settings)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -59,17 +66,22 @@ class MuscleNode(ModelNode):
         self._length: Reading | None = None
         self._pressure_time = self._length_time = None
         self._last = None          # (record, stamp) of the latest update, for diagnostics
+        self._previous_target = None    # (stamp [s], pressure [Pa]) of the trajectory's last
+        self._previous_length = None    # (arrival [s], length [m]) before the latest one
 
         self._force_pub = self.create_publisher(Float64, 'force', OUTPUT_QOS)
         self._state_pub = self.create_publisher(MuscleState, 'state', OUTPUT_QOS)
         self._command_pub = self.create_publisher(FluidPressure, 'pressure_command',
                                                   OUTPUT_QOS)
+        self._valve_pub = self.create_publisher(Float64, 'valve_command', OUTPUT_QOS)
         guarded = self.guarded
         self.create_subscription(FluidPressure, 'pressure', guarded(self._on_pressure),
                                  SENSOR_QOS)
         self.create_subscription(Float64, 'length', guarded(self._on_length), SENSOR_QOS)
         self.create_subscription(Float64, 'force_target', guarded(self._on_force_target),
                                  SENSOR_QOS)
+        self.create_subscription(ForceTarget, 'force_trajectory',
+                                 guarded(self._on_force_trajectory), SENSOR_QOS)
         self.create_service(InversePressure, 'inverse_pressure',
                             guarded(self._inverse_pressure))
         self.create_service(PredictForce, 'predict_force', guarded(self._predict_force))
@@ -91,14 +103,27 @@ class MuscleNode(ModelNode):
         return MuscleParameters.from_mapping(
             {spec.name: self.get_parameter(spec.name).value for spec in PARAMETER_SPECS})
 
+    @staticmethod
+    def _make_valve_plant(muscle: MuscleParameters, settings) -> Plant | None:
+        """The flow valve and air the feed-forward computes with, or None (a regulator)."""
+        if settings['valve'] != 'flow':
+            return None
+        valve = FlowValve(conductance(settings['valve_conductance'],
+                                      settings['valve_critical_ratio'],
+                                      settings['valve_subsonic_index']),
+                          settings['supply_pressure'])
+        return Plant(valve, Isometric(muscle.initial_length), muscle,
+                     settings['temperature'], settings['polytropic_exponent'],
+                     settings['ambient_pressure'])
+
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the whole resulting parameter set is valid."""
         changes = {p.name: p.value for p in parameters}
         model = {k: v for k, v in changes.items() if k in SPECS_BY_NAME}
         try:
             check_settings(changes, NODE_SETTINGS)
-            if model:
-                self._muscle.replace(**model)
+            muscle = self._muscle.replace(**model) if model else self._muscle
+            self._make_valve_plant(muscle, {**self._settings, **changes})
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
@@ -106,6 +131,7 @@ class MuscleNode(ModelNode):
     def _apply_parameters(self, parameters) -> None:
         self._muscle = self._muscle_from_parameters()
         self._read_settings()
+        self._valve_plant = self._make_valve_plant(self._muscle, self._settings)
         self.get_logger().info('parameters set: ' + ', '.join(
             f'{p.name} = {p.value}' for p in parameters))
 
@@ -119,6 +145,9 @@ class MuscleNode(ModelNode):
         self._update(self.stamp_or(message.header.stamp, self._pressure_time))
 
     def _on_length(self, message: Float64) -> None:
+        if self._length is not None and self._length.error is None:
+            self._previous_length = (self._length_time.nanoseconds * 1e-9,
+                                     self._length.value)
         self._length = conversions.measured_length(message.data)
         self._length_time = self.get_clock().now()
         self._update(self._length_time.to_msg())
@@ -160,6 +189,44 @@ class MuscleNode(ModelNode):
         self._command_pub.publish(conversions.pressure_message(
             record.pressure, self._setting('pressure_reference'),
             self._setting('ambient_pressure'), self.get_clock().now().to_msg()))
+        self.sent()
+
+    def _on_force_trajectory(self, message: ForceTarget) -> None:
+        """A stamped target: the flow valve's command from it and its rate since the last."""
+        if self._valve_plant is None:
+            self.withhold('force_trajectory: no valve_command, the valve is a regulator '
+                          '(valve: flow configures a flow valve; force_target serves '
+                          'a regulator)')
+            return
+        timeout = self._setting('input_timeout')
+        if self.stale_input({'length': self._length_time}, timeout):
+            self.withhold(f'force_trajectory {message.force} N: no valve_command, the '
+                          f'length is stale (older than {timeout} s)')
+            return
+        record, error = self._solve_inverse(message.force, math.nan)
+        if error:
+            self.warn(f'force_trajectory {message.force} N: {error}')
+            return
+        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        previous, self._previous_target = self._previous_target, (stamp, record.pressure)
+        # the target's rate since the last one; none for the first, or a stamp that does
+        # not move forward (a target that jumps is a step: the valve saturates for it)
+        rate = 0.0 if previous is None or stamp <= previous[0] else (
+            record.pressure - previous[1]) / (stamp - previous[0])
+        length_rate = 0.0
+        if self._previous_length is not None:
+            since = self._length_time.nanoseconds * 1e-9 - self._previous_length[0]
+            if since > 0.0:
+                length_rate = (self._length.value - self._previous_length[1]) / since
+        _, command = valve_command_at(self._valve_plant, record.pressure, rate,
+                                      record.length, length_rate)
+        if not math.isfinite(command.command):
+            self.warn(f'force_trajectory {message.force} N: no valve command there')
+            return
+        if command.saturated:
+            self.warn(f'force_trajectory {message.force} N: the valve saturates '
+                      f'(u = {command.command:g})')
+        self._valve_pub.publish(Float64(data=command.command))
         self.sent()
 
     # -- services ----------------------------------------------------------------------

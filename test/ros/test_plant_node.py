@@ -9,7 +9,11 @@ from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from sfm_core import load_parameters, solve_force
+from sfm_core import load_parameters, solve_force, solve_pressure
+from sfm_core.feedforward import valve_command_at
+from sfm_core.plant import FlowValve, Isometric, Plant
+from sfm_core.valves import conductance
+from sfm_muscle.msg import ForceTarget, MuscleState
 from rostest_support import AMBIENT, CONFIG, EXECUTABLE, NodeProcess
 
 PLANT = [str(EXECUTABLE.with_name('plant_node'))]
@@ -106,3 +110,40 @@ def test_the_muscle_node_serves_the_simulated_muscle(ros_context, probe):
     finally:
         results = [plant.stop(), muscle.stop()]
     assert all(code == 0 for code, _ in results), results
+
+
+def test_a_flow_valve_command_for_each_stamped_target(ros_context, probe):
+    # the muscle node with a flow valve: each stamped target's command from its rate
+    # since the last one, at the latest length, as the core's feed-forward computes it
+    node = NodeProcess('/flow', '-p', 'valve:=flow', '-p', 'valve_conductance:=5e-9')
+    try:
+        commands = probe.collect(Float64, '/flow/valve_command')
+        length = probe.connected(probe.create_publisher(Float64, '/flow/length', 10),
+                                 'the node subscribed to length')
+        target = probe.connected(probe.create_publisher(ForceTarget, '/flow/force_trajectory',
+                                                        10), 'the node subscribed')
+        probe.wait_for(lambda: probe.count_publishers('/flow/force') > 0, 'the node')
+        pressure = probe.create_publisher(FluidPressure, '/flow/pressure', 10)
+        states = probe.collect(MuscleState, '/flow/state')
+
+        def sensors():
+            length.publish(Float64(data=0.095))
+            pressure.publish(FluidPressure(fluid_pressure=AMBIENT + 7e4))
+        probe.wait_for(lambda: states, 'the length taken', again=sensors)
+        first = ForceTarget(force=150.0)
+        first.header.stamp.sec = 100
+        probe.wait_for(lambda: commands, 'a first command', again=lambda: target.publish(first))
+        assert commands[-1].data == 0.0                      # no rate yet: hold
+        second = ForceTarget(force=160.0)
+        second.header.stamp.sec, second.header.stamp.nanosec = 100, 10_000_000   # +10 ms
+        count = len(commands)
+        target.publish(second)
+        probe.wait_for(lambda: len(commands) > count, 'the second command')
+    finally:
+        code, output = node.stop()
+    assert code == 0, output
+    muscle = load_parameters()
+    plant = Plant(FlowValve(conductance(5e-9, 0.3, 0.5), 6e5), Isometric(0.095), muscle)
+    low, high = (solve_pressure(muscle, f, 0.095).pressure for f in (150.0, 160.0))
+    _, expected = valve_command_at(plant, high, (high - low) / 0.01, 0.095)
+    assert 0.0 < commands[-1].data == pytest.approx(expected.command, rel=1e-9)
