@@ -14,6 +14,7 @@ declares them as ROS parameters with descriptors.
 from __future__ import annotations
 
 import difflib
+from collections import ChainMap
 from pathlib import Path
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
@@ -108,6 +109,12 @@ PLANT_NODE_SETTINGS = (
             'integration [Hz]', 1.0, 10000.0),
     *INPUT_SETTINGS,
 )
+#: The group node's settings.
+GROUP_NODE_SETTINGS = (
+    *INPUT_SETTINGS,
+    Setting('max_pressure', 1.0e6,
+            'highest gauge pressure [Pa] the inverse solves may ask for', 1.0, 1e8),
+)
 #: The joint node's settings.
 JOINT_NODE_SETTINGS = (
     Setting('joint_name', 'joint', "the joint's name in joint_states"),
@@ -139,16 +146,20 @@ class FileSchema(NamedTuple):
     model_types: Mapping[str, type]   # the model's names (nested: 'flexor.name'), types
     settings: Sequence[Setting]       # the node's own
     build: Callable[[Mapping[str, Any]], Any]   # the model from them; ValueError if invalid
+    #: the names a file must give, where not every model name (a group's names nest
+    #: under the names its own lists give: its model_types is a mapping by pattern)
+    required_names: Sequence[str] | None = None
 
     @property
-    def types(self) -> dict[str, type]:
+    def types(self) -> Mapping[str, type]:
         """Every declared name and its ROS 2 type."""
-        return {**self.model_types, **setting_types(self.settings)}
+        return ChainMap(setting_types(self.settings), self.model_types)
 
     @property
     def required(self) -> list[str]:
         """The names a parameter file must give: the model's."""
-        return list(self.model_types)
+        return list(self.model_types if self.required_names is None
+                    else self.required_names)
 
 
 def load_file(path: str | Path, schema: FileSchema, namespace: str | None = None):

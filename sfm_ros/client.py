@@ -7,6 +7,8 @@
     sfm-ros inverse --force F [--length L]
     sfm-ros target --force F
     sfm-ros --namespace /joint joint-pressures --angle A --torque T [--stiffness K]
+    sfm-ros --namespace /arm echo forces|pressure_commands|torques|stiffnesses
+    sfm-ros --namespace /arm group-pub --pressure NAME=P ... --length NAME=L ...
 
 Pressures on the command line are gauge [Pa]; ``pub`` and ``ramp`` send them as
 FluidPressure in the node's reference (absolute by default: gauge + ``--ambient``).
@@ -27,7 +29,7 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
 from sfm_core.units import argument_type as _quantity
-from sfm_muscle.msg import MuscleState
+from sfm_muscle.msg import MuscleState, MuscleValues
 from sfm_muscle.srv import InversePressure, JointPressures, PredictForce
 
 from .conversions import pressure_message
@@ -35,7 +37,8 @@ from .node_support import OUTPUT_QOS, SENSOR_QOS
 
 TOPIC_TYPES = {'force': Float64, 'state': MuscleState, 'pressure_command': FluidPressure,
                'torque': Float64, 'stiffness': Float64, 'pressure': FluidPressure,
-               'length': Float64}
+               'length': Float64, 'forces': MuscleValues, 'pressure_commands': MuscleValues,
+               'torques': MuscleValues, 'stiffnesses': MuscleValues}
 #: How long to wait for the node to appear [s]: discovery can take a few seconds.
 DISCOVERY_TIMEOUT = 10.0
 
@@ -45,6 +48,8 @@ def _message_dict(message):
         return {'data': message.data}
     if isinstance(message, FluidPressure):
         return {'fluid_pressure': message.fluid_pressure}
+    if isinstance(message, MuscleValues):        # a group's values, by name
+        return dict(zip(message.name, message.value))
     values = {}
     for name in message.get_fields_and_field_types():
         value = getattr(message, name)
@@ -127,6 +132,47 @@ def _publish(client: Client, args, pressures) -> None:
                 'force': forces[-1] if forces else None})
 
 
+def _group_publish(client: Client, args) -> None:
+    """Publish a group's named pressures and lengths ``--count`` times at ``--rate``."""
+    pressures = client.create_publisher(MuscleValues, client.topic('pressures'), OUTPUT_QOS)
+    lengths = client.create_publisher(MuscleValues, client.topic('lengths'), OUTPUT_QOS)
+    forces = []
+    client.create_subscription(MuscleValues, client.topic('forces'),
+                               lambda m: forces.append(dict(zip(m.name, m.value))),
+                               SENSOR_QOS)
+    client.wait_for_subscribers(pressures)
+    client.wait_for_subscribers(lengths)
+    absolute = args.reference == 'absolute'
+    for _ in range(args.count):
+        stamp = client.get_clock().now().to_msg()
+        message = MuscleValues(name=[n for n, _ in args.length],
+                               value=[v for _, v in args.length])
+        message.header.stamp = stamp
+        lengths.publish(message)
+        message = MuscleValues(name=[n for n, _ in args.pressure],
+                               value=[v + args.ambient if absolute else v
+                                      for _, v in args.pressure])
+        message.header.stamp = stamp
+        pressures.publish(message)
+        end = time.monotonic() + 1.0 / args.rate
+        while time.monotonic() < end:
+            rclpy.spin_once(client, timeout_sec=max(0.0, end - time.monotonic()))
+        _print({'forces': forces[-1] if forces else None})
+
+
+def _named(kind: str):
+    """An argparse type: ``NAME=VALUE`` with the value in SI units or with its unit."""
+    value_type = _quantity(kind)
+
+    def parse(text: str):
+        name, sep, value = text.partition('=')
+        if not sep or not name:
+            raise argparse.ArgumentTypeError(f'{text!r}: expected NAME=VALUE')
+        return name, value_type(value)
+    parse.__name__ = f'named {kind}'
+    return parse
+
+
 def _target(client: Client, args) -> int:
     target_pub = client.create_publisher(Float64, client.topic('force_target'), OUTPUT_QOS)
     commands = []
@@ -185,6 +231,14 @@ def _parser() -> argparse.ArgumentParser:
                          required=True, help='target force [N]')
     inverse.add_argument('--length', type=_quantity('length'), default=0.0,
                          help='length [m]; 0: the latest measured one')
+    group = commands.add_parser('group-pub', help="publish a group's named pressures and "
+                                'lengths, print its forces')
+    group.add_argument('--pressure', type=_named('pressure'), action='append', default=[],
+                       metavar='NAME=P', help='a muscle\'s gauge pressure [Pa]')
+    group.add_argument('--length', type=_named('length'), action='append', default=[],
+                       metavar='NAME=L', help='a muscle\'s length [m]')
+    group.add_argument('--rate', type=float, default=10.0, help='messages per second')
+    group.add_argument('--count', type=int, default=1, help='how many times')
     target = commands.add_parser('target', help='send one force_target, print the command')
     target.add_argument('--force', type=_quantity('force'), required=True, help='target force [N]')
     joint = commands.add_parser('joint-pressures', help="call a joint node's joint_pressures")
@@ -231,6 +285,8 @@ def main(argv=None) -> int:
             _echo(client, args)
         elif args.command == 'pub':
             _publish(client, args, [args.pressure] * args.count)
+        elif args.command == 'group-pub':
+            _group_publish(client, args)
         elif args.command == 'ramp':
             steps = max(args.steps, 2)
             _publish(client, args, [args.start + (args.stop - args.start) * i / (steps - 1)

@@ -1,0 +1,31 @@
+"""Start the group node: ``ros2 launch sfm_muscle group.launch.py [namespace:=...]``.
+
+Arguments:
+    namespace    namespace of the node and its relative topics (default: arm)
+    params_file  the group's parameter file (default: the package's config/arm.yaml)
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    """Launch description of the group node with its namespace and parameter file."""
+    default_params = os.path.join(get_package_share_directory('sfm_muscle'), 'config',
+                                  'arm.yaml')
+    return LaunchDescription([
+        DeclareLaunchArgument('namespace', default_value='arm',
+                              description='namespace of the node and its topics'),
+        DeclareLaunchArgument('params_file', default_value=default_params,
+                              description="ROS 2 parameter file of the group's muscles "
+                                          'and joints'),
+        Node(package='sfm_muscle', executable='group_node', name='group_node',
+             namespace=LaunchConfiguration('namespace'),
+             parameters=[LaunchConfiguration('params_file')],
+             output='screen', emulate_tty=True),
+    ])

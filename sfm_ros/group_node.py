@@ -1,0 +1,396 @@
+"""The ``group_node``: a robot's muscles and joints served by one node, by name.
+
+Relative names, so that the namespace places it (``/arm/forces`` ...):
+
+    subscriptions  pressures (sfm_muscle/MuscleValues, Pa as pressure_reference says:
+                   absolute by default), lengths (sfm_muscle/MuscleValues, m),
+                   joint_states (sensor_msgs/JointState: the joints' angles, rad),
+                   force_targets (sfm_muscle/MuscleValues, N),
+                   joint_targets (sfm_muscle/JointTargets: torque, stiffness)
+    publications   forces (sfm_muscle/MuscleValues, N),
+                   pressure_commands (sfm_muscle/MuscleValues, Pa in pressure_reference),
+                   torques, stiffnesses (sfm_muscle/MuscleValues by joint: N m, N m/rad),
+                   /diagnostics (one status per muscle and joint)
+
+A message updates the entries it names; the others keep their last values (and go stale
+after ``input_timeout``). The muscles a message updates are solved in one core call
+(:mod:`sfm_core.group`, the single-muscle solves' numbers) and published in one message,
+stamped with the input's stamp. An entry with no usable value (an unknown name, a name
+without a value, a value that is not finite or out of range, no equilibrium) gets no
+output value; its status on ``/diagnostics`` says why, and every other entry is served.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from sfm_core.group import GROUP_FILE, JOINT_MEMBERS, group_forward, group_from_flat, \
+    group_inverse
+from sfm_core.joint import JOINT_SPECS, joint_forward, joint_inverse
+from sfm_core.parameter_file import GROUP_NODE_SETTINGS, check_settings
+from sfm_core.params import PARAMETER_SPECS
+from sfm_core.results import Status, input_error
+from sfm_muscle.msg import JointTargets, MuscleValues
+
+from . import conversions
+from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, descriptor, run, spec_descriptor
+
+NODE_NAME = GROUP_FILE.node_name
+_PULLS = (Status.OK, Status.STRAIN_LIMIT)
+
+
+class GroupNode(ModelNode):
+    """Forces, pressure commands, torques and stiffnesses of a group, by name."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, GROUP_NODE_SETTINGS, **kwargs)
+        for name in ('muscles', 'joints'):
+            self.declare_parameter(name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+                description=f'the group\'s {name} by name (read only: a new list is a '
+                'new file)', read_only=True))
+        muscles = self._names('muscles', required=True)
+        joints = self._names('joints')
+        for muscle in muscles:
+            for spec in PARAMETER_SPECS:
+                self.declare_parameter(f'{muscle}.{spec.name}', Parameter.Type.INTEGER
+                                       if spec.integer else Parameter.Type.DOUBLE,
+                                       spec_descriptor(spec, f'{muscle}: '))
+        for joint in joints:
+            for spec in JOINT_SPECS:
+                self.declare_parameter(f'{joint}.{spec.name}', Parameter.Type.DOUBLE,
+                                       spec_descriptor(spec, f'{joint}: '))
+            for member in JOINT_MEMBERS:
+                self.declare_parameter(f'{joint}.{member}', Parameter.Type.STRING,
+                                       descriptor(f'{joint}: its {member} muscle'))
+        self._group = group_from_flat(self._values())
+        self._read_settings()
+        check_settings(self._settings, GROUP_NODE_SETTINGS)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        count = len(self._group)
+        self._pressure = [math.nan] * count          # gauge [Pa]
+        self._length = [math.nan] * count            # [m]
+        self._pressure_time = [None] * count
+        self._length_time = [None] * count
+        self._why = ['waiting for pressure and length'] * count   # each muscle's status
+        self._force = [math.nan] * count
+        self._angle = {joint.name: math.nan for joint in self._group.joints}
+        self._joint_why = {joint.name: 'waiting for its angle and pressures'
+                           for joint in self._group.joints}
+        self._joint_of = {}
+        for joint in self._group.joints:
+            self._joint_of[joint.flexor] = self._joint_of[joint.extensor] = joint
+        self._names_seen = (None, None)     # the last message's names and their lookup
+
+        self._forces_pub = self.create_publisher(MuscleValues, 'forces', OUTPUT_QOS)
+        self._commands_pub = self.create_publisher(MuscleValues, 'pressure_commands',
+                                                   OUTPUT_QOS)
+        self._torques_pub = self.create_publisher(MuscleValues, 'torques', OUTPUT_QOS)
+        self._stiffnesses_pub = self.create_publisher(MuscleValues, 'stiffnesses', OUTPUT_QOS)
+        guarded = self.guarded
+        self.create_subscription(MuscleValues, 'pressures', guarded(self._on_pressures),
+                                 SENSOR_QOS)
+        self.create_subscription(MuscleValues, 'lengths', guarded(self._on_lengths),
+                                 SENSOR_QOS)
+        self.create_subscription(JointState, 'joint_states', guarded(self._on_joint_states),
+                                 SENSOR_QOS)
+        self.create_subscription(MuscleValues, 'force_targets',
+                                 guarded(self._on_force_targets), SENSOR_QOS)
+        self.create_subscription(JointTargets, 'joint_targets',
+                                 guarded(self._on_joint_targets), SENSOR_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, guarded(self._publish_group_diagnostics))
+        self.get_logger().info(f'serving {count} muscles and {len(self._group.joints)} '
+                               f'joints: {", ".join(self._group.names)}')
+
+    # -- parameters --------------------------------------------------------------------
+
+    def _names(self, name: str, required: bool = False) -> list[str]:
+        try:
+            return list(self.get_parameter(name).value)
+        except ParameterUninitializedException:
+            if required:
+                raise ValueError(f'{name}: not set; the group node needs a parameter file '
+                                 'that lists them (config/arm.yaml)') from None
+            return []
+
+    def _values(self, changes=None) -> dict:
+        values = {}
+        for name, parameter in self.get_parameters_by_prefix('').items():
+            if parameter.type_ != Parameter.Type.NOT_SET:
+                values[name] = parameter.value
+        for key in ('muscles', 'joints'):
+            if key in values:
+                values[key] = list(values[key])
+        values.update(changes or {})
+        settings = {s.name for s in GROUP_NODE_SETTINGS}
+        return {k: v for k, v in values.items() if k not in settings and k != 'use_sim_time'
+                and not k.startswith('qos_overrides')}
+
+    def _read_settings(self):
+        self._settings = {s.name: self.get_parameter(s.name).value
+                          for s in GROUP_NODE_SETTINGS}
+
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        """Accept a change only if the whole group it makes is valid, else say why."""
+        changes = {p.name: p.value for p in parameters}
+        try:
+            check_settings(changes, GROUP_NODE_SETTINGS)
+            group_from_flat(self._values(changes))
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        self._group = group_from_flat(self._values())
+        self._joint_of = {}
+        for joint in self._group.joints:
+            self._joint_of[joint.flexor] = self._joint_of[joint.extensor] = joint
+        self._read_settings()
+        self.get_logger().info('parameters set: ' + ', '.join(
+            f'{p.name} = {p.value}' for p in parameters))
+
+    # -- reading a message ---------------------------------------------------------------
+
+    def _entries(self, names, values, topic: str):
+        """``(index, value)`` of a message's entries that name a muscle; the rest said."""
+        lookup = self._group.index
+        if len(names) != len(values):
+            self.warn(f'{topic}: {len(names)} names and {len(values)} values: only the '
+                      'first of each pair are read')
+            for name in names[len(values):]:
+                index = lookup.get(name)
+                if index is not None:
+                    self._why[index] = f'{topic}: a name without a value'
+        entries = []
+        for name, value in zip(names, values):
+            index = lookup.get(name)
+            if index is None:
+                self.warn(f'{topic}: unknown muscle {name!r}: ignored (the group: '
+                          f'{", ".join(self._group.names)})')
+                continue
+            entries.append((index, value))
+        return entries
+
+    def _now(self):
+        return self.get_clock().now()
+
+    def _on_pressures(self, message: MuscleValues) -> None:
+        arrival = self._now()
+        reference = self._settings['pressure_reference']
+        ambient = self._settings['ambient_pressure']
+        updated = []
+        for index, value in self._entries(message.name, message.value, 'pressures'):
+            reading = conversions.gauge_pressure(value, reference, ambient)
+            if reading.error:
+                self._why[index] = reading.error
+                self._pressure[index] = math.nan
+                continue
+            self._pressure[index], self._pressure_time[index] = reading.value, arrival
+            updated.append(index)
+        self._update(updated, self.stamp_or(message.header.stamp, arrival))
+
+    def _on_lengths(self, message: MuscleValues) -> None:
+        arrival = self._now()
+        updated = []
+        for index, value in self._entries(message.name, message.value, 'lengths'):
+            error = input_error('length', value)
+            if error:
+                self._why[index] = error
+                self._length[index] = math.nan
+                continue
+            self._length[index], self._length_time[index] = value, arrival
+            updated.append(index)
+        self._update(updated, self.stamp_or(message.header.stamp, arrival))
+
+    def _on_joint_states(self, message: JointState) -> None:
+        arrival = self._now()
+        index = self._group.index
+        updated = []
+        for joint in self._group.joints:
+            if joint.name not in message.name:
+                continue
+            position = message.name.index(joint.name)
+            angle = (message.position[position] if position < len(message.position)
+                     else math.nan)
+            if not (math.isfinite(angle) and joint.joint.min_angle <= angle
+                    <= joint.joint.max_angle):
+                self._joint_why[joint.name] = (
+                    f'angle {angle!r} rad outside [{joint.joint.min_angle:g}, '
+                    f'{joint.joint.max_angle:g}]')
+                self._angle[joint.name] = math.nan
+                continue
+            self._angle[joint.name] = angle
+            for member, length in zip((joint.flexor, joint.extensor),
+                                      joint.joint.lengths(angle)):
+                i = index[member]
+                self._length[i], self._length_time[i] = length, arrival
+                updated.append(i)
+        self._update(updated, self.stamp_or(message.header.stamp, arrival))
+
+    # -- one solve per message ------------------------------------------------------------
+
+    def _update(self, indices, stamp) -> None:
+        """Solve the updated muscles whose other input is known; publish what they give."""
+        ready = [i for i in indices
+                 if not math.isnan(self._pressure[i]) and not math.isnan(self._length[i])]
+        if not ready:
+            return
+        records = group_forward(self._group, ready, [self._pressure[i] for i in ready],
+                                [self._length[i] for i in ready])
+        names, forces = [], []
+        for i, record in zip(ready, records):
+            force = conversions.published_force(record)
+            self._force[i] = math.nan if force is None else force
+            status = record.status
+            self._why[i] = None if status in _PULLS or status.pull_known else \
+                f'{status.label}: {status.meaning}'
+            if force is not None:
+                names.append(self._group.names[i])
+                forces.append(force)
+        if names:
+            self._forces_pub.publish(_values(stamp, names, forces))
+        self._update_joints(ready, stamp)
+
+    def _update_joints(self, indices, stamp) -> None:
+        joints = {self._joint_of[self._group.names[i]].name: self._joint_of[
+            self._group.names[i]] for i in indices if self._group.names[i] in self._joint_of}
+        names, torques, stiffnesses = [], [], []
+        index = self._group.index
+        for joint in joints.values():
+            angle = self._angle[joint.name]
+            p1, p2 = (self._pressure[index[m]] for m in (joint.flexor, joint.extensor))
+            if math.isnan(angle) or math.isnan(p1) or math.isnan(p2):
+                continue
+            state = joint_forward(joint.joint, angle, p1, p2)
+            if state.status not in _PULLS:
+                self._joint_why[joint.name] = f'{state.status.label}: {state.status.meaning}'
+                continue
+            self._joint_why[joint.name] = None
+            names.append(joint.name)
+            torques.append(state.torque)
+            stiffnesses.append(state.stiffness)
+        if names:
+            self._torques_pub.publish(_values(stamp, names, torques))
+            self._stiffnesses_pub.publish(_values(stamp, names, stiffnesses))
+
+    # -- commands -------------------------------------------------------------------------
+
+    def _fresh_length(self, index: int, now) -> bool:
+        time = self._length_time[index]
+        return time is not None and (now - time).nanoseconds * 1e-9 <= \
+            self._settings['input_timeout']
+
+    def _on_force_targets(self, message: MuscleValues) -> None:
+        now = self._now()
+        wanted = []
+        for index, value in self._entries(message.name, message.value, 'force_targets'):
+            if not self._fresh_length(index, now):
+                self._why[index] = 'force_targets: no command, no fresh length'
+                continue
+            wanted.append((index, value))
+        records = group_inverse(self._group, [i for i, _ in wanted],
+                                [v for _, v in wanted], [self._length[i] for i, _ in wanted],
+                                self._settings['max_pressure'])
+        names, pressures = [], []
+        for (index, value), record in zip(wanted, records):
+            if not record.status.has_equilibrium or record.status is Status.FIBRE_LIMIT:
+                self._why[index] = (f'force_targets {value!r} N: {record.status.label}: '
+                                    f'{record.status.meaning}')
+                continue
+            names.append(self._group.names[index])
+            pressures.append(record.pressure)
+        self._send(names, pressures, self.stamp_or(message.header.stamp, now))
+
+    def _on_joint_targets(self, message: JointTargets) -> None:
+        now = self._now()
+        by_name = {joint.name: joint for joint in self._group.joints}
+        count = min(len(message.name), len(message.torque), len(message.stiffness))
+        if count < len(message.name):
+            self.warn(f'joint_targets: {len(message.name)} names, {len(message.torque)} '
+                      f'torques, {len(message.stiffness)} stiffnesses: the first {count} read')
+        names, pressures = [], []
+        for name, torque, stiffness in zip(message.name, message.torque, message.stiffness):
+            joint = by_name.get(name)
+            if joint is None:
+                self.warn(f'joint_targets: unknown joint {name!r}: ignored')
+                continue
+            angle = self._angle[name]
+            members = [self._group.index[m] for m in (joint.flexor, joint.extensor)]
+            if math.isnan(angle) or not all(self._fresh_length(i, now) for i in members):
+                self._joint_why[name] = 'joint_targets: no command, no fresh angle'
+                continue
+            state = joint_inverse(joint.joint, angle, torque, stiffness)
+            if state.status not in _PULLS:
+                self._joint_why[name] = (f'joint_targets: {state.status.label}: '
+                                         f'{state.status.meaning}')
+                continue
+            names += [joint.flexor, joint.extensor]
+            pressures += [state.flexor_pressure, state.extensor_pressure]
+        self._send(names, pressures, self.stamp_or(message.header.stamp, now))
+
+    def _send(self, names, gauges, stamp) -> None:
+        if not names:
+            return
+        absolute = self._settings['pressure_reference'] == 'absolute'
+        ambient = self._settings['ambient_pressure']
+        self._commands_pub.publish(_values(
+            stamp, names, [p + ambient for p in gauges] if absolute else gauges))
+
+    # -- diagnostics -------------------------------------------------------------------
+
+    def _publish_group_diagnostics(self) -> None:
+        now = self._now()
+        timeout = self._settings['input_timeout']
+        array = DiagnosticArray()
+        array.header.stamp = now.to_msg()
+        prefix = self.get_fully_qualified_name()
+        for i, name in enumerate(self._group.names):
+            level, message = DiagnosticStatus.OK, 'ok'
+            stale = [what for what, time in (('pressure', self._pressure_time[i]),
+                                             ('length', self._length_time[i]))
+                     if time is not None and (now - time).nanoseconds * 1e-9 > timeout]
+            if self._why[i] is not None:
+                level, message = DiagnosticStatus.ERROR, self._why[i]
+                if self._pressure_time[i] is None or self._length_time[i] is None:
+                    level = DiagnosticStatus.WARN
+            elif stale:
+                level, message = DiagnosticStatus.WARN, f'{", ".join(stale)} stale'
+            status = DiagnosticStatus(level=level, name=f'{prefix}/{name}', message=message,
+                                      hardware_id='sfm_muscle')
+            status.values = [KeyValue(key='force [N]', value=str(self._force[i])),
+                             KeyValue(key='pressure [Pa]', value=str(self._pressure[i])),
+                             KeyValue(key='length [m]', value=str(self._length[i]))]
+            array.status.append(status)
+        for name, why in self._joint_why.items():
+            array.status.append(DiagnosticStatus(
+                level=DiagnosticStatus.OK if why is None else DiagnosticStatus.WARN,
+                name=f'{prefix}/{name}', message=why or 'ok', hardware_id='sfm_muscle'))
+        if self._fault is not None:
+            array.status.append(DiagnosticStatus(level=DiagnosticStatus.ERROR, name=prefix,
+                                                 message=self._fault,
+                                                 hardware_id='sfm_muscle'))
+        self._diagnostics_pub.publish(array)
+
+
+def _values(stamp, names, values) -> MuscleValues:
+    message = MuscleValues(name=names, value=values)
+    message.header.stamp = stamp
+    return message
+
+
+def main(args=None) -> int:
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
+    return run(GroupNode, GROUP_FILE, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
