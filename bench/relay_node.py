@@ -1,8 +1,9 @@
 """The baseline of the node benchmark: a bare rclpy relay with the muscle node's topics.
 
 It subscribes to ``pressure`` and ``force_target`` with the muscle node's QoS and
-republishes each message at once on ``force`` and ``pressure_command``, doing nothing
-else: the floor any Python ROS node on this machine sits on.
+republishes each message at once on ``force`` and ``pressure_command``, and a group's
+``pressures`` array on ``forces`` (its names, values and stamp), doing nothing else:
+the floor any Python ROS node on this machine sits on.
 """
 
 import sys
@@ -13,6 +14,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
+from sfm_muscle.msg import MuscleValues
 from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS
 
 
@@ -26,6 +28,8 @@ class Relay(Node):
         self.create_subscription(FluidPressure, 'pressure', self._on_pressure, SENSOR_QOS)
         self.create_subscription(Float64, 'length', lambda message: None, SENSOR_QOS)
         self.create_subscription(Float64, 'force_target', self._on_target, SENSOR_QOS)
+        self._forces = self.create_publisher(MuscleValues, 'forces', OUTPUT_QOS)
+        self.create_subscription(MuscleValues, 'pressures', self._forces.publish, SENSOR_QOS)
 
     def _on_pressure(self, message):
         self._force.publish(Float64(data=message.fluid_pressure))

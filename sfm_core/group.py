@@ -24,6 +24,7 @@ from .joint import JOINT_SPECS, JointParameters
 from .parameter_file import GROUP_NODE_SETTINGS, FileSchema, load_file
 from .params import PARAMETER_SPECS, MuscleParameters, spec_types
 from .results import Equilibrium, Status, input_error
+from .kernel import pulls_kernel
 from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_pressure
 
 #: A muscle's or a joint's name: a ROS name token (letters, digits, underscores).
@@ -68,6 +69,7 @@ class MuscleGroup:
     muscles: tuple
     joints: tuple = ()
     index: dict = field(init=False, repr=False, compare=False)
+    constants: list = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         names, muscles = tuple(self.names), tuple(self.muscles)
@@ -100,6 +102,7 @@ class MuscleGroup:
         object.__setattr__(self, 'muscles', muscles)
         object.__setattr__(self, 'joints', tuple(self.joints))
         object.__setattr__(self, 'index', {name: i for i, name in enumerate(names)})
+        object.__setattr__(self, 'constants', [m.constants for m in muscles])
 
     def __len__(self) -> int:
         return len(self.names)
@@ -259,6 +262,20 @@ def group_forward(group: MuscleGroup, indices: Sequence[int], pressures: Sequenc
             continue
         records.append(solve_force(muscles[i], p, l))
     return records
+
+
+def group_pulls(group: MuscleGroup, indices: Sequence[int], pressures: Sequence[float],
+                lengths: Sequence[float]) -> tuple[list[float], list[int]]:
+    """The pulls [N] and statuses of the muscles at ``indices``: one compiled call.
+
+    Each pull is :meth:`Equilibrium.pull` of that muscle's :func:`sfm_core.solve_force`
+    at its gauge pressure [Pa] and length [m] (F where it pulls, 0 where it cannot, NaN
+    where the record does not say), to the bit; no records are built, which is what a
+    node serving dozens of muscles at 1 kHz needs.
+    """
+    constants = group.constants
+    return pulls_kernel([constants[i] for i in indices], list(map(float, pressures)),
+                        list(map(float, lengths)))
 
 
 def group_inverse(group: MuscleGroup, indices: Sequence[int], forces: Sequence[float],

@@ -325,6 +325,35 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float,
     return force_sensitivities(c, pressure, length, phi)
 
 
+def pull_kernel(c: ModelConstants, pressure: float, length: float) -> tuple[float, int]:
+    """The pull [N] on the load at a gauge pressure [Pa] and length [m], and the status.
+
+    :meth:`Equilibrium.pull` of :func:`forward_kernel`'s record: F where the muscle
+    pulls, 0 where it cannot (slack, no pull), NaN where the record does not say.
+    """
+    values, status = forward_kernel(c, pressure, length)
+    if status == _OK or status == _STRAIN_LIMIT:
+        return values[0], status
+    if status == _SLACK or status == _NO_PULL:
+        return 0.0, status
+    return _NAN, status
+
+
+def pulls_kernel(constants: list[ModelConstants], pressures: list[float],
+                 lengths: list[float]) -> tuple[list[float], list[int]]:
+    """:func:`pull_kernel` of each muscle (its constants) at its pressure and length.
+
+    One call for a group's muscles: the loop runs compiled, with no record built.
+    """
+    forces: list[float] = []
+    statuses: list[int] = []
+    for i in range(len(constants)):
+        force, status = pull_kernel(constants[i], pressures[i], lengths[i])
+        forces.append(force)
+        statuses.append(status)
+    return forces, statuses
+
+
 def equilibrium_kernel(c: ModelConstants, length: float, phi: float) -> Record:
     """The record's fields at the wall angle ``phi`` [rad] of ``length`` [m].
 

@@ -28,11 +28,12 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
+from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from sfm_core.group import GROUP_FILE, JOINT_MEMBERS, group_forward, group_from_flat, \
-    group_inverse
+from sfm_core.group import GROUP_FILE, JOINT_MEMBERS, group_from_flat, group_inverse, \
+    group_pulls
 from sfm_core.joint import JOINT_SPECS, joint_forward, joint_inverse
 from sfm_core.parameter_file import GROUP_NODE_SETTINGS, check_settings
 from sfm_core.params import PARAMETER_SPECS
@@ -44,6 +45,8 @@ from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, descriptor, run, sp
 
 NODE_NAME = GROUP_FILE.node_name
 _PULLS = (Status.OK, Status.STRAIN_LIMIT)
+#: What a muscle's diagnostic says for each status (its code from the kernel).
+_REASONS = {int(s): f'{s.label}: {s.meaning}' for s in Status}
 
 
 class GroupNode(ModelNode):
@@ -161,54 +164,63 @@ class GroupNode(ModelNode):
     # -- reading a message ---------------------------------------------------------------
 
     def _entries(self, names, values, topic: str):
-        """``(index, value)`` of a message's entries that name a muscle; the rest said."""
-        lookup = self._group.index
+        """``(indices, values)`` of a message's entries that name a muscle; the rest said.
+
+        The names' lookup is kept while messages carry the same names (a stream does).
+        """
+        if names != self._names_seen[0]:
+            lookup = self._group.index
+            found = [lookup.get(name, -1) for name in names]
+            self._names_seen = (list(names), found)
+        found = self._names_seen[1]
         if len(names) != len(values):
             self.warn(f'{topic}: {len(names)} names and {len(values)} values: only the '
                       'first of each pair are read')
-            for name in names[len(values):]:
-                index = lookup.get(name)
-                if index is not None:
+            for index in found[len(values):]:
+                if index >= 0:
                     self._why[index] = f'{topic}: a name without a value'
-        entries = []
-        for name, value in zip(names, values):
-            index = lookup.get(name)
-            if index is None:
-                self.warn(f'{topic}: unknown muscle {name!r}: ignored (the group: '
-                          f'{", ".join(self._group.names)})')
-                continue
-            entries.append((index, value))
-        return entries
+            found = found[:len(values)]
+            values = values[:len(found)]
+        if -1 in found:
+            unknown = [name for name, index in zip(names, found) if index < 0]
+            self.warn(f'{topic}: unknown muscle(s) {", ".join(map(repr, unknown[:5]))}: '
+                      f'ignored (the group: {", ".join(self._group.names)})')
+            pairs = [(i, v) for i, v in zip(found, values) if i >= 0]
+            return [i for i, _ in pairs], [v for _, v in pairs]
+        return found, list(values)
 
     def _now(self):
         return self.get_clock().now()
 
     def _on_pressures(self, message: MuscleValues) -> None:
         arrival = self._now()
-        reference = self._settings['pressure_reference']
-        ambient = self._settings['ambient_pressure']
-        updated = []
-        for index, value in self._entries(message.name, message.value, 'pressures'):
-            reading = conversions.gauge_pressure(value, reference, ambient)
-            if reading.error:
-                self._why[index] = reading.error
-                self._pressure[index] = math.nan
-                continue
-            self._pressure[index], self._pressure_time[index] = reading.value, arrival
-            updated.append(index)
+        ambient = (self._settings['ambient_pressure']
+                   if self._settings['pressure_reference'] == 'absolute' else 0.0)
+        indices, readings = self._entries(message.name, message.value, 'pressures')
+        pressure, times, updated = self._pressure, self._pressure_time, []
+        for index, reading in zip(indices, readings):
+            gauge = reading - ambient
+            if 0.0 <= gauge < math.inf:            # (NaN fails too)
+                pressure[index], times[index] = gauge, arrival
+                updated.append(index)
+            else:
+                self._why[index] = conversions.gauge_pressure(
+                    reading, self._settings['pressure_reference'],
+                    self._settings['ambient_pressure']).error
+                pressure[index] = math.nan
         self._update(updated, self.stamp_or(message.header.stamp, arrival))
 
     def _on_lengths(self, message: MuscleValues) -> None:
         arrival = self._now()
-        updated = []
-        for index, value in self._entries(message.name, message.value, 'lengths'):
-            error = input_error('length', value)
-            if error:
-                self._why[index] = error
-                self._length[index] = math.nan
-                continue
-            self._length[index], self._length_time[index] = value, arrival
-            updated.append(index)
+        indices, readings = self._entries(message.name, message.value, 'lengths')
+        length, times, updated = self._length, self._length_time, []
+        for index, value in zip(indices, readings):
+            if 0.0 < value < math.inf:
+                length[index], times[index] = value, arrival
+                updated.append(index)
+            else:
+                self._why[index] = input_error('length', value)
+                length[index] = math.nan
         self._update(updated, self.stamp_or(message.header.stamp, arrival))
 
     def _on_joint_states(self, message: JointState) -> None:
@@ -240,25 +252,25 @@ class GroupNode(ModelNode):
 
     def _update(self, indices, stamp) -> None:
         """Solve the updated muscles whose other input is known; publish what they give."""
-        ready = [i for i in indices
-                 if not math.isnan(self._pressure[i]) and not math.isnan(self._length[i])]
+        pressure, length = self._pressure, self._length
+        ready = [i for i in indices if pressure[i] == pressure[i] and length[i] == length[i]]
         if not ready:
             return
-        records = group_forward(self._group, ready, [self._pressure[i] for i in ready],
-                                [self._length[i] for i in ready])
-        names, forces = [], []
-        for i, record in zip(ready, records):
-            force = conversions.published_force(record)
-            self._force[i] = math.nan if force is None else force
-            status = record.status
-            self._why[i] = None if status in _PULLS or status.pull_known else \
-                f'{status.label}: {status.meaning}'
-            if force is not None:
-                names.append(self._group.names[i])
-                forces.append(force)
+        pulls, statuses = group_pulls(self._group, ready, [pressure[i] for i in ready],
+                                      [length[i] for i in ready])
+        group_names, why, force = self._group.names, self._why, self._force
+        for i, pull, status in zip(ready, pulls, statuses):
+            force[i] = pull
+            why[i] = None if pull == pull else _REASONS[status]
+        if all(pull == pull for pull in pulls):        # the stream's case: all served
+            names, forces = [group_names[i] for i in ready], pulls
+        else:
+            served = [(group_names[i], pull) for i, pull in zip(ready, pulls) if pull == pull]
+            names, forces = [n for n, _ in served], [f for _, f in served]
         if names:
             self._forces_pub.publish(_values(stamp, names, forces))
-        self._update_joints(ready, stamp)
+        if self._joint_of:
+            self._update_joints(ready, stamp)
 
     def _update_joints(self, indices, stamp) -> None:
         joints = {self._joint_of[self._group.names[i]].name: self._joint_of[
@@ -292,7 +304,8 @@ class GroupNode(ModelNode):
     def _on_force_targets(self, message: MuscleValues) -> None:
         now = self._now()
         wanted = []
-        for index, value in self._entries(message.name, message.value, 'force_targets'):
+        for index, value in zip(*self._entries(message.name, message.value,
+                                               'force_targets')):
             if not self._fresh_length(index, now):
                 self._why[index] = 'force_targets: no command, no fresh length'
                 continue
@@ -389,7 +402,7 @@ def _values(stamp, names, values) -> MuscleValues:
 
 def main(args=None) -> int:
     """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
-    return run(GroupNode, GROUP_FILE, args)
+    return run(GroupNode, GROUP_FILE, args, EventsExecutor)
 
 
 if __name__ == '__main__':

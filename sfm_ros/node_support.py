@@ -171,8 +171,13 @@ class ModelNode(Node):
         return self.get_clock().now().to_msg()
 
 
-def run(node_class: Callable[[], Node], schema: FileSchema, args=None) -> int:
-    """Run a node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
+def run(node_class: Callable[[], Node], schema: FileSchema, args=None,
+        executor_class=SingleThreadedExecutor) -> int:
+    """Run a node until SIGINT or SIGTERM; 2 for arguments it cannot start with.
+
+    ``executor_class`` spins it: rclpy's SingleThreadedExecutor, or (the group node, whose
+    messages come at 1 kHz) rclpy's EventsExecutor, whose dispatch costs a fraction.
+    """
     argv = sys.argv if args is None else args
     logger = rclpy.logging.get_logger(schema.node_name)
     # SIGINT and SIGTERM wait until the node and its executor are made: a signal in
@@ -202,14 +207,20 @@ def run(node_class: Callable[[], Node], schema: FileSchema, args=None) -> int:
         # only a flag and a wake-up: the executor finishes what it is doing, then ends
         stop.append(number)
         if wake is not None:
-            wake.trigger()
+            wake()
     wake = None
+    # the events executor takes no guard condition: its wait is bounded more tightly,
+    # so that a stop signal, handled when it returns, ends the node as promptly
+    events = not issubclass(executor_class, SingleThreadedExecutor) if isinstance(
+        executor_class, type) else True
+    period = 0.1 if events else 1.0
     try:
         try:
             node = node_class()
-            executor = SingleThreadedExecutor()
+            executor = executor_class()
             executor.add_node(node)
-            wake = node.create_guard_condition(lambda: None)
+            wake = executor.wake if events else node.create_guard_condition(
+                lambda: None).trigger
             # what start-up allocated never dies: keep it out of the collector's passes,
             # which otherwise show in the latency tail of a 1 kHz stream
             gc.freeze()
@@ -218,7 +229,7 @@ def run(node_class: Callable[[], Node], schema: FileSchema, args=None) -> int:
                 signal.signal(number, request_stop)
             signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
         while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=1.0)
+            executor.spin_once(timeout_sec=period)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:

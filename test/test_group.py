@@ -9,7 +9,7 @@ import yaml
 
 from sfm_core import Status, solve_force, solve_pressure
 from sfm_core.group import (MuscleGroup, group_forward, group_from_flat, group_inverse,
-                            load_group)
+                            group_pulls, load_group)
 from sfm_core.params import flattened
 
 from test_fuzz import draw_muscle
@@ -48,10 +48,14 @@ def test_the_group_solves_are_the_single_muscle_solves_bit_for_bit(seed):
         pressures[k] = HOSTILE[k % len(HOSTILE)]
         lengths[k + 1] = HOSTILE[(k + 3) % len(HOSTILE)]
     records = group_forward(group, indices, pressures, lengths)
-    for i, p, l, record in zip(indices, pressures, lengths, records):
+    pulls, statuses = group_pulls(group, indices, pressures, lengths)
+    for i, p, l, record, pull, status in zip(indices, pressures, lengths, records, pulls,
+                                             statuses):
         single = solve_force(muscles[i], p, l)
-        assert record.status == single.status
+        assert record.status == single.status == status
         assert np.array_equal(np.array(record[:-1]), np.array(single[:-1]), equal_nan=True)
+        # the node's one compiled call: the pull the single record says, to the bit
+        assert pull == single.pull() or (math.isnan(pull) and math.isnan(single.pull()))
     forces = [float(v) for v in rng.uniform(0, 2e3, 64)]
     forces[3], forces[9] = math.nan, -1.0
     records = group_inverse(group, indices, forces, lengths, 6e5)

@@ -1,0 +1,250 @@
+"""Benchmark of the group node: 64 muscles at 1 kHz, beside a bare relay and one muscle node.
+
+    .venv/bin/python bench/bench_group.py [--seconds 60] [--muscles 64] [--rate 1000]
+
+Starts, each as its own process (own ROS domain, localhost discovery): the group node
+serving ``--muscles`` prototype muscles (a generated parameter file), bench/relay_node.py
+(which republishes the same MuscleValues array and does nothing else), and one
+muscle_node. For each it publishes at ``--rate`` for ``--seconds``: all the muscles'
+pressures in one MuscleValues message (the lengths sent once before), or for the muscle
+node one FluidPressure; and measures, from publishing to receiving the answer (matched
+by the stamp the output copies), p50 and p99 latency, the messages lost, the node's CPU
+(its user + system time over the stream's wall time, in cores) and its memory (resident
+set at the end).
+"""
+
+import argparse
+import math
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import rclpy  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import FluidPressure  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+from sfm_core import PARAMETER_SPECS, load_parameters  # noqa: E402
+from sfm_muscle.msg import MuscleValues  # noqa: E402
+from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS  # noqa: E402
+
+import report  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+AMBIENT = 101325.0
+LENGTH = 0.095
+TICKS = os.sysconf('SC_CLK_TCK')
+
+
+def group_file(count: int, folder: Path) -> Path:
+    """A group node's parameter file of ``count`` prototype muscles, m0 ... m{count-1}."""
+    muscle = load_parameters()
+    lines = ['/**/group_node:', '  ros__parameters:',
+             f'    muscles: [{", ".join(f"m{i}" for i in range(count))}]',
+             '    input_timeout: 3600.0']
+    for i in range(count):
+        lines.append(f'    m{i}:')
+        lines += [f'      {spec.name}: {getattr(muscle, spec.name)!r}'
+                  for spec in PARAMETER_SPECS]
+    path = folder / 'group.yaml'
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of a process."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def resident_mb(pid: int) -> float:
+    """A process's resident set [MB]."""
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1]) / 1024.0
+    return math.nan
+
+
+class Driver(Node):
+    """Publishes at a fixed rate; an answer is matched to its message by the stamp."""
+
+    def __init__(self):
+        super().__init__('bench_group_driver')
+
+    def wait_match(self, publisher, subscription):
+        """Wait until ``publisher`` and ``subscription`` are both matched."""
+        deadline = time.monotonic() + 20
+        while publisher.get_subscription_count() == 0 or \
+                subscription.get_publisher_count() == 0:
+            if time.monotonic() > deadline:
+                raise TimeoutError('no match')
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+    def stream(self, pid, publisher, make, count, rate):
+        """Publish ``make(i, stamp)`` ``count`` times: (latencies, cpu cores, MB)."""
+        self.sent, self.arrived = {}, {}
+        period = 1.0 / rate
+        cpu = cpu_seconds(pid)
+        begin = time.perf_counter()
+        for index in range(count):
+            due = begin + index * period
+            while time.perf_counter() < due:
+                rclpy.spin_once(self, timeout_sec=max(0.0, due - time.perf_counter()))
+            self.sent[index] = time.perf_counter()
+            publisher.publish(make(index))
+        wall = time.perf_counter() - begin
+        cores = (cpu_seconds(pid) - cpu) / wall
+        drain = time.perf_counter() + 1.0
+        while time.perf_counter() < drain:
+            rclpy.spin_once(self, timeout_sec=0.01)
+        latencies = [self.arrived[i] - self.sent[i] for i in self.arrived if i in self.sent]
+        return latencies, cores, resident_mb(pid)
+
+    def on_answer(self, stamp):
+        """Note the arrival of the answer to the message of ``stamp``."""
+        index = stamp.sec * 1000000 + stamp.nanosec // 1000
+        if index not in self.arrived:
+            self.arrived[index] = time.perf_counter()
+
+
+def stamped(message, index):
+    """``message`` stamped with ``index`` (microseconds), the key of its answer."""
+    message.header.stamp.sec, message.header.stamp.nanosec = divmod(index, 1000000)
+    message.header.stamp.nanosec *= 1000
+    return message
+
+
+def percentiles(latencies):
+    """Median and 99th percentile of ``latencies`` [s], in ms."""
+    ordered = sorted(latencies)
+    return (statistics.median(ordered) * 1e3,
+            ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))] * 1e3)
+
+
+def run_group(name, command, file, muscles, count, rate):
+    """Stream the group's pressures through a group node or the relay."""
+    namespace = f'/bench_{name}'
+    args = ['--params-file', str(file)] if file else []
+    process = subprocess.Popen([sys.executable, *command, '--ros-args', *args, '-r',
+                                f'__ns:={namespace}'], start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    driver = Driver()
+    try:
+        names = [f'm{i}' for i in range(muscles)]
+        pressures = driver.create_publisher(MuscleValues, f'{namespace}/pressures', OUTPUT_QOS)
+        lengths = driver.create_publisher(MuscleValues, f'{namespace}/lengths', OUTPUT_QOS)
+        answers = driver.create_subscription(
+            MuscleValues, f'{namespace}/forces',
+            lambda m: driver.on_answer(m.header.stamp), SENSOR_QOS)
+        driver.wait_match(pressures, answers)
+        for _ in range(20):
+            lengths.publish(MuscleValues(name=names, value=[LENGTH] * muscles))
+            rclpy.spin_once(driver, timeout_sec=0.02)
+        # each message new pressures (2-2.5 bar, a step of 1 Pa a message), so that no
+        # solve repeats the last one's inputs
+        absolute = [2e5 + 1e3 * (i % 50) + AMBIENT for i in range(muscles)]
+
+        def make(index):
+            step = float(index % 10000)
+            return stamped(MuscleValues(name=names, value=[p + step for p in absolute]),
+                           index + 1)
+        latencies, cores, memory = driver.stream(process.pid, pressures, make, count, rate)
+        # an answer per message: keys are index + 1
+        lost = count - sum(1 for i in range(1, count + 1) if i in driver.arrived)
+        driver.sent = {i + 1: t for i, t in driver.sent.items()}
+        latencies = [driver.arrived[i] - driver.sent[i] for i in driver.arrived
+                     if i in driver.sent]
+        return percentiles(latencies), lost, cores, memory
+    finally:
+        driver.destroy_node()
+        os.killpg(process.pid, signal.SIGINT)
+        process.wait(timeout=20)
+
+
+def run_muscle(count, rate):
+    """One muscle node at the same rate: pressure -> force, matched by value."""
+    namespace = '/bench_single'
+    process = subprocess.Popen(
+        [sys.executable, str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'muscle_node'),
+         '--ros-args', '-p', 'input_timeout:=3600.0', '-r', f'__ns:={namespace}'],
+        start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    driver = Driver()
+    try:
+        from sfm_core import solve_force
+        muscle = load_parameters()
+        pressure = driver.create_publisher(FluidPressure, f'{namespace}/pressure', OUTPUT_QOS)
+        length = driver.create_publisher(Float64, f'{namespace}/length', OUTPUT_QOS)
+        step = 1e5 / 2 ** math.ceil(math.log2(count))
+        gauges = [2e5 + step * k for k in range(count)]
+        lookup = {solve_force(muscle, p, LENGTH).force: k for k, p in enumerate(gauges)}
+        arrived = {}
+
+        def on_force(message):
+            k = lookup.get(message.data)
+            if k is not None and k not in arrived:
+                arrived[k] = time.perf_counter()
+        answers = driver.create_subscription(Float64, f'{namespace}/force', on_force,
+                                             SENSOR_QOS)
+        driver.wait_match(pressure, answers)
+        for _ in range(20):
+            length.publish(Float64(data=LENGTH))
+            rclpy.spin_once(driver, timeout_sec=0.02)
+        latencies, cores, memory = driver.stream(
+            process.pid, pressure, lambda k: FluidPressure(fluid_pressure=gauges[k] + AMBIENT),
+            count, rate)
+        latencies = [arrived[k] - driver.sent[k] for k in arrived]
+        return percentiles(latencies), count - len(arrived), cores, memory
+    finally:
+        driver.destroy_node()
+        os.killpg(process.pid, signal.SIGINT)
+        process.wait(timeout=20)
+
+
+def main():
+    """Run the three streams, print them and write their rows to docs/benchmarks.md."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--seconds', type=float, default=60.0)
+    parser.add_argument('--muscles', type=int, default=64)
+    parser.add_argument('--rate', type=float, default=1000.0)
+    args = parser.parse_args()
+    count = int(args.seconds * args.rate)
+    rclpy.init()
+    with tempfile.TemporaryDirectory() as folder:
+        file = group_file(args.muscles, Path(folder))
+        group = run_group('group', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' /
+                                        'group_node')], file, args.muscles, count, args.rate)
+    relay = run_group('relay', [str(ROOT / 'bench' / 'relay_node.py')], None, args.muscles,
+                      count, args.rate)
+    single = run_muscle(count, args.rate)
+    rclpy.shutdown()
+    for name, ((p50, p99), lost, cores, memory) in (('group_node', group), ('relay', relay),
+                                                    ('muscle_node', single)):
+        print(f'{name:>12}: p50 {p50:.3f} ms, p99 {p99:.3f} ms, lost {lost}, '
+              f'CPU {cores:.2f} cores, {memory:.0f} MB')
+    (g50, g99), g_lost, g_cpu, g_mb = group
+    (r50, r99), r_lost, r_cpu, r_mb = relay
+    (s50, s99), s_lost, s_cpu, s_mb = single
+    label = f'{args.muscles} muscles at {args.rate:g} Hz, {args.seconds:g} s'
+    report.record('bench_group', [
+        (f'group_node, {label}: pressures -> forces p50 / p99',
+         f'{g50:.3f} / {g99:.3f} ms, lost {g_lost}',
+         f'bare relay {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
+         f'{g50 / r50:.2f}x / {g99 / r99:.2f}x', 'p50 <= 1.3x, lost <= relay'),
+        (f'group_node, {label}: CPU, memory', f'{g_cpu:.2f} cores, {g_mb:.0f} MB',
+         f'one muscle_node at {args.rate:g} Hz: {s_cpu:.2f} cores, {s_mb:.0f} MB '
+         f'(p50 {s50:.3f} ms, lost {s_lost}); relay {r_cpu:.2f} cores, {r_mb:.0f} MB',
+         f'{g_mb / s_mb:.2f}x one node\'s memory', '< 0.5 core, <= 120 MB'),
+    ])
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
