@@ -110,6 +110,13 @@ def test_the_tour_of_the_node(served):
     assert target['gauge_pressure'] > 0 and target['reference'] == 'absolute'
 
 
+def test_the_tour_of_the_group(ros_context):
+    output = tour('group')
+    answers = [json.loads(line) for line in output.splitlines() if line.startswith('{')]
+    assert answers and answers[-1]['forces']['elbow_flexor'] == pytest.approx(
+        1859.5748548907684, rel=1e-12)
+
+
 def test_the_tour_of_the_plant(prototype):
     output = tour('plant')
     assert 'ended: ok' in output and 'saturated: none' in output
