@@ -28,9 +28,8 @@ import logging
 import math
 import re
 import sys
-import tempfile
 from pathlib import Path
-from typing import NamedTuple, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -40,6 +39,7 @@ from .results import Equilibrium, Status, input_error
 from .length import solve_length
 from .solve import DEFAULT_MAX_PRESSURE, solve_force, solve_pressure
 from .units import argument_type as _quantity, parse_quantity
+from .cli_output import Table, UsageError, writable
 from .cli_plant import PLANT_COMMANDS, Failed as PlantFailed, add_parsers as add_plant_parsers
 
 logger = logging.getLogger('sfm')
@@ -56,10 +56,6 @@ FIELD_UNITS = {
 #: What each branch of the model means, as the text output says it.
 BRANCHES = {'straight': 'the wall is straight (below p*), the stretched fibres pull',
             'bulged': 'the wall bulges into a barrel'}
-
-
-class UsageError(Exception):
-    """Bad input on the command line: reported in one line, exit code 2."""
 
 
 class NoAnswer(Exception):
@@ -242,15 +238,6 @@ def _print_record(record: Equilibrium, as_json: bool) -> None:
             print(f'{name:>17}  {value:.10g} {FIELD_UNITS[name]}')
 
 
-class Table(NamedTuple):
-    """Rows of numbers with named columns (units in the names), for every output mode."""
-
-    title: str
-    columns: list[str]
-    rows: list[list]
-    extra: dict
-
-
 def _emit(table: Table, args) -> None:
     if args.json:
         fields = {'title': table.title, 'columns': table.columns,
@@ -314,31 +301,6 @@ def _check_grid(option: str, values, low=-math.inf, high=math.inf, what='') -> N
             raise UsageError(f'{option}: {value:g} is out of range: {what}')
 
 
-def _writable(option: str, path: str, directory: bool = False) -> None:
-    """Refuse an output path that cannot be written, before anything is computed.
-
-    Its folder must exist (nothing is created but the output itself: a DIR of
-    ``figures --out``, not its parents) and take a file, tried by making an unnamed one
-    there (``os.access`` says yes to root in /proc).
-    """
-    target = Path(path)
-    if directory and target.exists() and not target.is_dir():
-        raise UsageError(f'{option} {path}: exists and is not a directory')
-    if not directory and target.is_dir():
-        raise UsageError(f'{option} {path}: is a directory, not a file')
-    folder = target if directory and target.is_dir() else target.parent
-    if folder.exists() and not folder.is_dir():
-        raise UsageError(f'{option} {path}: {folder} is not a directory')
-    if not folder.is_dir():
-        raise UsageError(f'{option} {path}: the directory {folder} does not exist')
-    try:
-        with tempfile.TemporaryFile(dir=folder):
-            pass
-    except OSError as error:
-        raise UsageError(f'{option} {path}: cannot write in {folder} '
-                         f'({error.strerror or error})') from None
-
-
 def _progress(done: int, total: int) -> None:
     """Progress of a long sweep on stderr: a counter on a terminal, else every 10 %."""
     if sys.stderr.isatty():
@@ -352,7 +314,7 @@ def _check_design_grids(args) -> None:
     _check_grid('--contractions', getattr(args, 'contractions', ()), high=1.0,
                 what='a contraction below 1 (a length above 0)')
     if getattr(args, 'plot', None):
-        _writable('--plot', args.plot)
+        writable('--plot', args.plot)
 
 
 def _characteristic(params, args) -> Table:
@@ -407,7 +369,7 @@ def _sweep(params, args) -> Table:
 def _optimise(params, args) -> Table:
     from . import design    # scipy: loaded only by the commands that use it
     if args.out:
-        _writable('--out', args.out)
+        writable('--out', args.out)
     result = design.optimise(params, args.force, args.contraction, args.pressure,
                              tuple(args.length_bounds), tuple(args.radius_bounds),
                              progress=_progress)
@@ -429,7 +391,7 @@ def _optimise(params, args) -> Table:
 def _fit(params, args) -> Table:
     from . import design    # scipy: loaded only by the commands that use it
     if args.out:
-        _writable('--out', args.out)
+        writable('--out', args.out)
     data = design.read_measurements(args.data, params.initial_length)
     try:
         result = design.calibrate(params, data, args.weighting)
@@ -493,7 +455,7 @@ def _mckibben(params, args) -> Table:
 
 
 def _figures(params, args) -> Table:
-    _writable('--out', args.out, directory=True)
+    writable('--out', args.out, directory=True)
     from . import plot
     written = plot.paper_figures(params, args.out,
                                  progress=lambda name: logger.info('drawing %s', name))
@@ -542,7 +504,7 @@ def _joint_map(joint, pair, args) -> Table:
     _check_grid('--angles', args.angles or (), pair.min_angle - 1e-12, pair.max_angle + 1e-12,
                 _angle_rule(pair))
     if args.plot:
-        _writable('--plot', args.plot)
+        writable('--plot', args.plot)
     pressures = (args.flexor_pressure, args.extensor_pressure)
     if args.region:
         if pressures != (None, None):

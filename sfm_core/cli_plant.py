@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .parameter_file import PLANT_NODE_SETTINGS
+from .cli_output import Table, writable
 from .parameter_file import check_values, file_values
 from .params import prototype_file
 from .plant import (PLANT_FILE, FlowValve, Plant, plant_from_settings, ramp_profile,
@@ -182,9 +183,8 @@ def _profile(plant: Plant, args):
 
 def simulate_command(params, args):
     """``sfm simulate``: a Table of the run (every sample with --csv or --out)."""
-    from .cli import Table, _writable
     if args.out:
-        _writable('--out', args.out)
+        writable('--out', args.out)
     plant, settings = _plant(args, args.params)
     initial = plant.at_rest([settings['initial_pressure']])
     args.initial_command = settings['initial_pressure'] if plant.regulated else 0.0
@@ -215,10 +215,9 @@ def simulate_command(params, args):
 
 def feedforward_command(params, args):
     """``sfm feedforward``: the flow valve's command for a force trajectory."""
-    from .cli import Table, _writable
     from .feedforward import flow_feedforward
     if args.out:
-        _writable('--out', args.out)
+        writable('--out', args.out)
     plant, _ = _plant(args, args.params)
     if not isinstance(plant.valve, FlowValve):
         raise ValueError('feedforward: the plant\'s valve is a regulator; a flow valve\'s '
