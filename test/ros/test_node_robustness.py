@@ -101,9 +101,12 @@ def test_a_callback_that_raises_does_not_end_the_node(probe, ros_context):
 
 @pytest.mark.parametrize('number', [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_as_soon_as_it_is_up_ends_it_cleanly(probe, ros_context, number):
-    # its topics are up before it spins: the signal can land while rclpy makes the executor
-    node = NodeProcess('/early')
-    probe.wait_for(lambda: probe.count_publishers('/early/force') > 0, 'the node to come up')
+    # its topics are up before it spins: the signal can land while rclpy makes the executor.
+    # A namespace of its own: the run's one probe may still see the last node's topics
+    namespace = f'/early_{int(number)}'
+    node = NodeProcess(namespace)
+    probe.wait_for(lambda: probe.count_publishers(f'{namespace}/force') > 0,
+                   'the node to come up')
     code, output = node.stop(number)
     assert code == 0 and 'Traceback' not in output, output
 
