@@ -14,6 +14,7 @@ declares them as ROS parameters with descriptors.
 from __future__ import annotations
 
 import difflib
+import math
 from collections import ChainMap
 from pathlib import Path
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
@@ -95,16 +96,26 @@ PLANT_NODE_SETTINGS = (
     *VALVE_SETTINGS,
     Setting('regulator_time_constant', 0.02, "the regulator's time constant [s]", 1e-5,
             100.0),
-    Setting('load', 'isometric', "the load: 'isometric' (held at length) or 'mass' (a "
-            'hanging mass with an optional spring and damper)',
-            choices=('isometric', 'mass')),
+    Setting('load', 'isometric', "the load: 'isometric' (held at length), 'mass' (a "
+            "hanging mass with an optional spring and damper) or 'joint' (the antagonistic "
+            'joint of joint_file, with its inertia)', choices=('isometric', 'mass', 'joint')),
     Setting('length', 0.095, 'the isometric length [m]', 1e-6, 100.0),
     Setting('mass', 2.0, 'the hanging mass [kg]', 1e-6, 1e6),
     Setting('damping', 50.0, "the load's damping [N s/m]", 0.0, 1e9),
     Setting('spring_stiffness', 0.0, 'the spring beside the muscle [N/m]', 0.0, 1e12),
     Setting('spring_length', 0.0, "the spring's relaxed length [m]", 0.0, 100.0),
-    Setting('initial_pressure', 0.0, "the chamber's gauge pressure at the start [Pa]", 0.0,
-            1e8),
+    Setting('joint_file', '', "the joint's parameter file (a joint node's, /**/joint_node; "
+            "load: joint); '' for the prototype joint's"),
+    Setting('joint_name', 'joint', "the joint's name in joint_states (load: joint)"),
+    Setting('inertia', 2e-4, "the joint's inertia [kg m^2] (load: joint)", 1e-9, 1e6),
+    Setting('joint_damping', 0.02, "the joint's damping [N m s/rad] (load: joint)", 0.0,
+            1e6),
+    Setting('load_torque', 0.0, 'the torque on the joint, positive in flexion [N m] '
+            '(load: joint)', -1e6, 1e6),
+    Setting('initial_angle', 0.0, "the joint's angle at the start [rad] (load: joint)",
+            -math.pi, math.pi),
+    Setting('initial_pressure', 0.0, "the chamber's (or both chambers') gauge pressure at "
+            'the start [Pa]', 0.0, 1e8),
     Setting('publish_rate', 1000.0, 'the rate of the sensor messages and of the fixed-step '
             'integration [Hz]', 1.0, 10000.0),
     *INPUT_SETTINGS,

@@ -311,6 +311,10 @@ class Plant:
         """The load's position in the state ``y``: the length [m] or the angle [rad]."""
         return float(y[self._layout[2]])
 
+    def velocity(self, y: np.ndarray) -> float:
+        """The load's rate in the state ``y``: [m/s] or [rad/s]."""
+        return float(y[self._layout[3]])
+
     def lengths(self, position: float) -> tuple[tuple, tuple]:
         """The muscles' lengths [m] at ``position`` and their slopes dl_i/dx."""
         if isinstance(self.load, JointLoad):
@@ -872,16 +876,23 @@ def plant_from_settings(values) -> Plant:
         error = setting.error(settings[setting.name])
         if error:
             raise ValueError(error)
-    muscle = load_parameters(settings['muscle_file'] or None)
     flow = conductance(settings['valve_conductance'], settings['valve_critical_ratio'],
                        settings['valve_subsonic_index'])
     valve: Valve = (Regulator(flow, settings['regulator_time_constant'],
                               settings['supply_pressure'])
                     if settings['valve'] == 'regulator'
                     else FlowValve(flow, settings['supply_pressure']))
-    load: Load = (Isometric(settings['length']) if settings['load'] == 'isometric'
-                  else HangingMass(settings['mass'], settings['damping'],
-                                   settings['spring_stiffness'], settings['spring_length']))
+    muscle = None
+    if settings['load'] == 'joint':
+        from .joint import load_joint
+        load: Load = JointLoad(load_joint(settings['joint_file'] or None),
+                               settings['inertia'], settings['joint_damping'],
+                               settings['load_torque'])
+    else:
+        muscle = load_parameters(settings['muscle_file'] or None)
+        load = (Isometric(settings['length']) if settings['load'] == 'isometric'
+                else HangingMass(settings['mass'], settings['damping'],
+                                 settings['spring_stiffness'], settings['spring_length']))
     return Plant(valve, load, muscle, settings['temperature'],
                  settings['polytropic_exponent'], settings['ambient_pressure'])
 

@@ -7,6 +7,11 @@ Relative names, so that the namespace places it beside the muscle node (``/muscl
     publications   pressure (sensor_msgs/FluidPressure, as pressure_reference says:
                    absolute by default), length (std_msgs/Float64, m), /diagnostics
 
+and for a joint (``load: joint``) the same for each muscle under ``flexor/`` and
+``extensor/`` (the joint node's names: ``flexor/pressure_command``, ``flexor/pressure``,
+...), with ``joint_states`` (sensor_msgs/JointState: ``joint_name``'s angle [rad] and
+rate [rad/s]) in place of ``length``.
+
 At ``publish_rate`` (1 kHz by default) it steps the plant (:class:`sfm_core.plant.Plant`)
 by one fixed Runge-Kutta step of 1 / publish_rate under the latest command (held between
 commands) and publishes the state, stamped. Its parameters are the core's
@@ -23,12 +28,13 @@ that last state: never a value that is not finite.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from sensor_msgs.msg import FluidPressure
+from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from sfm_core.parameter_file import PLANT_NODE_SETTINGS, ParameterFileError, check_settings
@@ -50,18 +56,28 @@ class PlantNode(ModelNode):
         self._restart()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
-        self._pressure_pub = self.create_publisher(FluidPressure, 'pressure', OUTPUT_QOS)
-        self._length_pub = self.create_publisher(Float64, 'length', OUTPUT_QOS)
+        # the topics of each chamber: the muscle's, or the joint's two under their names
+        self._prefixes = ('flexor/', 'extensor/') if self._plant.chambers == 2 else ('',)
+        self._pressure_pubs = [self.create_publisher(FluidPressure, f'{prefix}pressure',
+                                                     OUTPUT_QOS) for prefix in self._prefixes]
+        if self._plant.chambers == 2:
+            self._joint_pub = self.create_publisher(JointState, 'joint_states', OUTPUT_QOS)
+        else:
+            self._length_pub = self.create_publisher(Float64, 'length', OUTPUT_QOS)
         guarded = self.guarded
-        self.create_subscription(FluidPressure, 'pressure_command',
-                                 guarded(self._on_pressure_command), SENSOR_QOS)
-        self.create_subscription(Float64, 'valve_command', guarded(self._on_valve_command),
-                                 SENSOR_QOS)
+        for chamber, prefix in enumerate(self._prefixes):
+            self.create_subscription(
+                FluidPressure, f'{prefix}pressure_command',
+                guarded(functools.partial(self._on_pressure_command, chamber)), SENSOR_QOS)
+            self.create_subscription(
+                Float64, f'{prefix}valve_command',
+                guarded(functools.partial(self._on_valve_command, chamber)), SENSOR_QOS)
         self._timer = self.create_timer(1.0 / self._settings['publish_rate'],
                                         guarded(self._tick))
         self.start_diagnostics()
         self.get_logger().info(
-            f'simulating the muscle (l0 = {self._plant.muscle.initial_length} m) on a '
+            f'simulating the muscle (l0 = {self._plant.muscles[0].initial_length} m'
+            f'{", two in a joint" if self._plant.chambers == 2 else ""}) on a '
             f'{self._settings["valve"]} valve, load {self._settings["load"]}, at '
             f'{self._settings["publish_rate"]:g} Hz')
 
@@ -76,21 +92,32 @@ class PlantNode(ModelNode):
         return {k: v for k, v in settings.items() if k not in node_only}
 
     def _restart(self):
-        """The plant at rest at the initial pressure, its command holding it there."""
+        """The plant at rest at the initial pressure, its commands holding it there."""
+        self._state = self._initial_state(self._plant, self._settings)
         start = self._settings['initial_pressure']
-        self._state = self._plant.at_rest([start])
-        self._command = start if self._plant.regulated else 0.0
+        self._commands = [start if self._plant.regulated else 0.0] * self._plant.chambers
         self._time = 0.0
         self._left = None          # the LeftModel error where the state left the model
+
+    @staticmethod
+    def _initial_state(plant, settings):
+        """At rest at the initial pressure; a joint at its initial angle, at rest."""
+        pressures = [settings['initial_pressure']] * plant.chambers
+        if plant.chambers == 2:
+            return plant.state(pressures, settings['initial_angle'])
+        return plant.at_rest(pressures)
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the plant it makes is valid, else say why."""
         changes = {p.name: p.value for p in parameters}
         try:
             check_settings(changes, PLANT_NODE_SETTINGS)
-            plant = plant_from_settings(self._plant_settings({**self._settings, **changes}))
-            plant.at_rest([changes.get('initial_pressure',
-                                       self._settings['initial_pressure'])])
+            settings = {**self._settings, **changes}
+            plant = plant_from_settings(self._plant_settings(settings))
+            if plant.chambers != self._plant.chambers:
+                raise ValueError('load: a joint and a single muscle have other topics; '
+                                 'start the node again with the other load')
+            plant.rates(self._initial_state(plant, settings), [0.0] * plant.chambers)
         except (ValueError, ParameterFileError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
@@ -108,7 +135,7 @@ class PlantNode(ModelNode):
 
     # -- commands ----------------------------------------------------------------------
 
-    def _on_pressure_command(self, message: FluidPressure) -> None:
+    def _on_pressure_command(self, chamber: int, message: FluidPressure) -> None:
         if not self._plant.regulated:
             self.warn('pressure_command ignored: the valve is a flow valve (valve_command)')
             return
@@ -118,16 +145,18 @@ class PlantNode(ModelNode):
         if reading.error:
             self.warn(f'pressure_command refused: {reading.error}')
             return
-        self._command = self._held(reading.value, 'pressure_command', 'Pa')
+        self._commands[chamber] = self._held(
+            reading.value, f'{self._prefixes[chamber]}pressure_command', 'Pa')
 
-    def _on_valve_command(self, message: Float64) -> None:
+    def _on_valve_command(self, chamber: int, message: Float64) -> None:
         if self._plant.regulated:
             self.warn('valve_command ignored: the valve is a regulator (pressure_command)')
             return
         if not math.isfinite(message.data):
             self.warn(f'valve_command {message.data!r} refused: not finite')
             return
-        self._command = self._held(message.data, 'valve_command', '')
+        self._commands[chamber] = self._held(
+            message.data, f'{self._prefixes[chamber]}valve_command', '')
 
     def _held(self, value: float, name: str, unit: str) -> float:
         held = self._plant.held(value)[0]
@@ -143,27 +172,38 @@ class PlantNode(ModelNode):
         if self._left is None:
             step = 1.0 / self._settings['publish_rate']
             try:
-                self._state = self._plant.step(self._state, (self._command,), self._time,
-                                               step)
+                self._state = self._plant.step(self._state, tuple(self._commands),
+                                               self._time, step)
                 self._time += step
             except LeftModel as error:
                 self._left = error
                 self.get_logger().error(f'the plant left the model at t = {self._time:.6g}'
                                         f' s: {error}; it holds its last state')
         stamp = self.now()
-        pressure = float(self._state[0])
-        self._pressure_pub.publish(conversions.pressure_message(
-            pressure, self._settings['pressure_reference'],
-            self._settings['ambient_pressure'], stamp))
-        self._length_pub.publish(Float64(data=self._plant.lengths(
-            self._plant.position(self._state))[0][0]))
+        reference, ambient = (self._settings['pressure_reference'],
+                              self._settings['ambient_pressure'])
+        for chamber, publisher in enumerate(self._pressure_pubs):
+            publisher.publish(conversions.pressure_message(
+                float(self._state[chamber]), reference, ambient, stamp))
+        position = self._plant.position(self._state)
+        if self._plant.chambers == 2:
+            message = JointState(name=[self._settings['joint_name']], position=[position],
+                                 velocity=[self._plant.velocity(self._state)])
+            message.header.stamp = stamp
+            self._joint_pub.publish(message)
+        else:
+            self._length_pub.publish(Float64(data=self._plant.lengths(position)[0][0]))
 
     # -- diagnostics -------------------------------------------------------------------
 
     def _diagnostic_values(self):
-        return (('time [s]', self._time), ('pressure [Pa]', float(self._state[0])),
-                ('length [m]', self._plant.lengths(self._plant.position(self._state))[0][0]),
-                ('command', self._command))
+        position = self._plant.position(self._state)
+        return (('time [s]', self._time),
+                *((f'{prefix}pressure [Pa]', float(self._state[chamber]))
+                  for chamber, prefix in enumerate(self._prefixes)),
+                ('angle [rad]', position) if self._plant.chambers == 2
+                else ('length [m]', self._plant.lengths(position)[0][0]),
+                ('commands', self._commands))
 
     def _diagnosis(self):
         if self._left is not None:

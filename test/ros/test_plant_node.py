@@ -6,11 +6,13 @@ import subprocess
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from sensor_msgs.msg import FluidPressure
+from scipy.optimize import brentq
+from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from sfm_core import load_parameters, solve_force, solve_pressure
 from sfm_core.feedforward import valve_command_at
+from sfm_core.joint import joint_forward, load_joint
 from sfm_core.plant import FlowValve, Isometric, Plant
 from sfm_core.valves import conductance
 from sfm_muscle.msg import ForceTarget, MuscleState
@@ -147,3 +149,33 @@ def test_a_flow_valve_command_for_each_stamped_target(ros_context, probe):
     low, high = (solve_pressure(muscle, f, 0.095).pressure for f in (150.0, 160.0))
     _, expected = valve_command_at(plant, high, (high - low) / 0.01, 0.095)
     assert 0.0 < commands[-1].data == pytest.approx(expected.command, rel=1e-9)
+
+
+def test_a_simulated_joint_rests_where_its_torque_balances_the_load(ros_context, probe):
+    # load: joint: two chambers under flexor/ and extensor/, the angle on joint_states
+    node = NodeProcess('/sim_joint', '-p', 'load:=joint', '-p', 'load_torque:=1.0',
+                       '-p', 'joint_name:=elbow', params_file=PLANT_FILE, command=PLANT)
+    try:
+        states = probe.collect(JointState, '/sim_joint/joint_states')
+        flexor = probe.collect(FluidPressure, '/sim_joint/flexor/pressure')
+        commands = [probe.connected(probe.create_publisher(
+            FluidPressure, f'/sim_joint/{m}/pressure_command', 10), f'{m} commands')
+            for m in ('flexor', 'extensor')]
+        pressures = (2e5, 1.5e5)
+        joint = load_joint()
+        balanced = brentq(lambda a: joint_forward(joint, a, *pressures).torque + 1.0,
+                          joint.min_angle, joint.max_angle, xtol=1e-15)
+
+        def command():
+            for publisher, gauge in zip(commands, pressures):
+                publisher.publish(FluidPressure(fluid_pressure=AMBIENT + gauge))
+        probe.wait_for(lambda: states and abs(states[-1].position[0] - balanced) < 1e-6
+                       and abs(states[-1].velocity[0]) < 1e-4, 'the joint at rest',
+                       again=command, timeout=30.0)
+        assert states[-1].name == ['elbow']
+        assert abs(flexor[-1].fluid_pressure - AMBIENT - 2e5) < 1.0      # settling in
+        assert all(math.isfinite(s.position[0]) for s in states)
+    finally:
+        code, output = node.stop()
+    assert code == 0, output
+    assert 'two in a joint' in output
