@@ -18,7 +18,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from .chamber import AIR_GAS_CONSTANT, muscle_point
-from .plant import GRAVITY, FlowValve, HangingMass, Isometric, Plant
+from .plant import GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, Plant
 from .results import Status
 from .solve import solve_pressure
 from .valves import FlowCommand, flow_valve_command
@@ -173,3 +173,98 @@ def flow_feedforward(plant: Plant, time: Sequence[float], force: Sequence[float]
                       np.int8(Status.UNREACHABLE)).astype(np.int8)
     return FeedForward(time, force, lengths, length_rate, pressure, pressure_rate, flow,
                        command, saturated, status)
+
+
+class JointFeedForward(NamedTuple):
+    """A joint's flow valve feed-forward: the target, and each muscle's feed-forward.
+
+    Attributes
+    ----------
+    time, angle, torque, stiffness : ndarray [s], [rad], [N m], [N m/rad]
+        The target: the angle it moves through, the muscles' torque and the stiffness.
+    flexor, extensor : FeedForward
+        Each muscle's pressure, mass flow and valve command (``force`` its pull).
+    status : ndarray of int8
+        The joint inverse's :class:`Status` (UNREACHABLE where no pressures give it).
+    """
+
+    time: np.ndarray
+    angle: np.ndarray
+    torque: np.ndarray
+    stiffness: np.ndarray
+    flexor: FeedForward
+    extensor: FeedForward
+    status: np.ndarray
+
+    def initial_state(self, plant: Plant) -> np.ndarray:
+        """The joint plant's state at the trajectory's start."""
+        rate = float(np.gradient(self.angle, self.time, edge_order=2)[0])
+        return plant.state([self.flexor.pressure[0], self.extensor.pressure[0]],
+                           float(self.angle[0]), rate)
+
+
+def joint_torque(load: JointLoad, time: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """The muscles' torque [N m] that moves the joint load through ``angle`` [rad] in time.
+
+    I theta'' + c theta' - tau_load, the load's own equation, with the rates by second
+    order differences.
+    """
+    rate = np.gradient(angle, time, edge_order=2)
+    return (load.inertia * np.gradient(rate, time, edge_order=2) + load.damping * rate
+            - load.load_torque)
+
+
+def joint_flow_feedforward(plant: Plant, time: Sequence[float], angle: Sequence[float],
+                           stiffness: Sequence[float], torque: Sequence[float] | None = None
+                           ) -> JointFeedForward:
+    """Both flow valves' commands that move a joint through ``angle`` [rad] over ``time``.
+
+    At the joint ``stiffness`` [N m/rad] (NaN: the least co-contraction) and the muscles'
+    ``torque`` [N m] (by default :func:`joint_torque`: what the load's inertia, damping
+    and torque ask). The joint inverse (:func:`sfm_core.joint.joint_inverse`) gives the
+    two pressures at each sample; each muscle's flow and command follow as
+    :func:`valve_command_at` gives them, at its length and length's rate.
+
+    Raises
+    ------
+    ValueError
+        For a plant that is not a joint on flow valves, or arrays of other lengths.
+    """
+    from .joint import joint_inverse
+    if not isinstance(plant.valve, FlowValve) or not isinstance(plant.load, JointLoad):
+        raise ValueError('plant: expected a JointLoad with a FlowValve')
+    time = np.asarray(time, dtype=float)
+    angle = np.asarray(angle, dtype=float)
+    if time.ndim != 1 or len(time) < 3 or not np.all(np.diff(time) > 0.0):
+        raise ValueError('time: expected at least three increasing samples')
+    if angle.shape != time.shape:
+        raise ValueError(f'angle: expected {len(time)} samples, got {angle.shape}')
+    stiffness = np.broadcast_to(np.asarray(stiffness, dtype=float), time.shape)
+    joint = plant.load.joint
+    torque = (joint_torque(plant.load, time, angle) if torque is None
+              else np.broadcast_to(np.asarray(torque, dtype=float), time.shape))
+    state = joint_inverse(joint, angle, torque, stiffness)
+    lengths = joint.lengths(angle)
+    muscles = []
+    for muscle, pressure, length, record in zip(
+            (joint.flexor, joint.extensor), (state.flexor_pressure, state.extensor_pressure),
+            lengths, (state.flexor, state.extensor)):
+        single = Plant(plant.valve, Isometric(muscle.initial_length), muscle,
+                       plant.temperature, plant.exponent, plant.ambient)
+        pressure = np.asarray(pressure, dtype=float)
+        length = np.asarray(length, dtype=float)
+        pressure_rate = np.gradient(pressure, time, edge_order=2)
+        length_rate = np.gradient(length, time, edge_order=2)
+        flow, command = np.full(len(time), math.nan), np.full(len(time), math.nan)
+        saturated = np.zeros(len(time), dtype=bool)
+        for i in range(len(time)):
+            if math.isfinite(pressure_rate[i]):
+                flow[i], (command[i], saturated[i]) = valve_command_at(
+                    single, float(pressure[i]), float(pressure_rate[i]), float(length[i]),
+                    float(length_rate[i]))
+        muscles.append(FeedForward(time, np.asarray(record.force, dtype=float), length,
+                                   length_rate, pressure, pressure_rate, flow, command,
+                                   saturated, np.asarray(state.status, dtype=np.int8)))
+    return JointFeedForward(time, angle, np.asarray(torque, dtype=float),
+                            np.asarray(stiffness, dtype=float), *muscles,
+                            np.asarray(state.status, dtype=np.int8))

@@ -8,7 +8,7 @@ from scipy.optimize import brentq
 
 from sfm_core import Status, solve_force, solve_length
 from sfm_core.chamber import AIR_GAS_CONSTANT, muscle_point, taut_angle
-from sfm_core.feedforward import flow_feedforward
+from sfm_core.feedforward import flow_feedforward, joint_flow_feedforward
 from sfm_core.joint import joint_forward, load_joint
 from sfm_core.plant import (GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, Plant,
                             Regulator, ramp_profile, simulate, sine_profile, step_profile,
@@ -259,3 +259,26 @@ def test_a_regulator_step_brings_the_chamber_to_its_set_point(prototype):
     sine = simulate(plant, sine_profile(2e5, 5e4, 2.0), 0.2, plant.state([2e5]),
                     method='fixed')
     assert sine.ended is Status.OK and np.ptp(sine.pressure) > 1e4
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_the_joint_follows_its_flow_valves_feed_forward(method):
+    # an angle trajectory at a stiffness, against a load torque: both valves' commands
+    # from the joint inverse, and the joint moves through it with no feedback
+    joint = load_joint()
+    plant = Plant(FlowValve(VALVE, 6e5), JointLoad(joint, 2e-4, 0.02, 0.5))
+    time = np.arange(0.0, 1.0 + 5e-4, 1e-3)
+    angle = 0.1 * np.sin(np.pi * time)
+    ff = joint_flow_feedforward(plant, time, angle, 20.0)
+    assert np.all(ff.status == Status.OK)
+    for muscle in (ff.flexor, ff.extensor):
+        assert not muscle.saturated.any() and muscle.command.min() < 0 < muscle.command.max()
+    commands = np.column_stack([ff.flexor.command, ff.extensor.command])
+    trace = simulate(plant, table_profile(time, commands), time[-1], ff.initial_state(plant),
+                     method=method)
+    assert trace.ended is Status.OK, trace.message
+    torque = np.array([joint_forward(joint, a, p1, p2).torque
+                       for a, (p1, p2) in zip(trace.position, trace.pressure)])
+    assert np.sqrt(np.mean((torque - ff.torque) ** 2)) <= 0.01 * np.sqrt(np.mean(
+        ff.torque ** 2))
+    assert np.max(np.abs(trace.position - angle)) <= 1e-3 * 0.1
