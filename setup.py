@@ -51,7 +51,8 @@ setup(
     install_requires=['numpy>=1.26', 'scipy>=1.11', 'PyYAML>=6.0.1', 'numba>=0.59'],
     extras_require={'plot': ['matplotlib>=3.6']},
     ext_modules=native_kernel(),
-    data_files=[('share/sfm_muscle/config', ['config/prototype.yaml', 'config/joint.yaml'])],
+    data_files=[('share/sfm_muscle/config', ['config/prototype.yaml', 'config/joint.yaml',
+                                             'config/plant.yaml', 'config/arm.yaml'])],
     entry_points={'console_scripts': ['sfm = sfm_core.cli:main',
                                       'sfm-ros = sfm_ros.client:main']},
 )
