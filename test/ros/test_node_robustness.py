@@ -111,16 +111,39 @@ def test_a_signal_as_soon_as_it_is_up_ends_it_cleanly(probe, ros_context, number
     assert code == 0 and 'Traceback' not in output, output
 
 
-@pytest.mark.parametrize('executable', ['muscle_node', 'joint_node'])
+def signals_blocked(pid: int, timeout: float = 5.0) -> bool:
+    """Wait until the process has SIGINT and SIGTERM blocked (its first line's env did)."""
+    wanted = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            status = Path(f'/proc/{pid}/status').read_text()
+        except OSError:
+            return False
+        mask = int(next(line for line in status.splitlines()
+                        if line.startswith('SigBlk:')).split()[1], 16)
+        if mask & wanted == wanted:
+            return True
+    return False
+
+
+@pytest.mark.parametrize('executable', ['muscle_node', 'joint_node', 'plant_node',
+                                        'group_node'])
 def test_a_signal_at_any_instant_of_start_up_ends_it_cleanly(ros_context, executable):
-    # the instant is what is tested: from 3 ms after exec (Python importing its site
-    # packages, where a KeyboardInterrupt used to end it with a traceback) to when the
-    # node is up. The installed executable's first line has env block the signals; only
-    # the first millisecond or so, while env itself loads, is before that
+    # the instant is what is tested: from the moment env (the executable's first line)
+    # has blocked the signals, through Python importing its site packages (where a
+    # KeyboardInterrupt used to end it with a traceback), to when the node is up. Before
+    # that moment only env itself is running, a millisecond or a few under load
     command = [str(EXECUTABLE.with_name(executable))]
-    params = CONFIG.with_name('joint.yaml') if executable == 'joint_node' else CONFIG
-    for index, delay in enumerate(0.003 * 1.3 ** k for k in range(16)):
-        node = NodeProcess(f'/starting{index}', params_file=params, command=command)
+    params = {'joint_node': 'joint.yaml', 'plant_node': 'plant.yaml',
+              'group_node': 'arm.yaml'}.get(executable, 'prototype.yaml')
+    delays = [0.0] + [0.001 * 1.45 ** k for k in range(15)]
+    if executable in ('plant_node', 'group_node'):
+        delays = delays[::3]           # their start-up is run()'s, swept in full above
+    for index, delay in enumerate(delays):
+        node = NodeProcess(f'/starting{index}', params_file=CONFIG.with_name(params),
+                           command=command)
+        assert signals_blocked(node.process.pid), 'env did not block the signals'
         time.sleep(delay)
         code, output = node.stop(signal.SIGINT if index % 2 else signal.SIGTERM)
         assert code == 0, (delay, output)
