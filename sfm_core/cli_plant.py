@@ -186,7 +186,10 @@ def simulate_command(params, args):
     if args.out:
         writable('--out', args.out)
     plant, settings = _plant(args, args.params)
-    initial = plant.at_rest([settings['initial_pressure']])
+    pressures = [settings['initial_pressure']] * plant.chambers
+    # a joint starts at its initial angle, at rest; a muscle where its load rests
+    initial = (plant.state(pressures, settings['initial_angle']) if plant.chambers == 2
+               else plant.at_rest(pressures))
     args.initial_command = settings['initial_pressure'] if plant.regulated else 0.0
     trace = simulate(plant, _profile(plant, args), args.duration, initial, rate=args.rate,
                      method=args.method)

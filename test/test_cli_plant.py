@@ -86,3 +86,17 @@ def test_an_unknown_setting_is_refused_with_the_names(capsys):
     with pytest.raises(SystemExit) as stop:
         main(['simulate', '--with', 'mas=2', '--step', '1bar'])
     assert stop.value.code == 2 and 'mass' in capsys.readouterr().err
+
+
+def test_a_joint_simulated_from_the_command_line_rests_where_its_torque_balances(capsys):
+    from scipy.optimize import brentq
+    from sfm_core.joint import joint_forward, load_joint
+    out = run(capsys, 'simulate', '--with', 'load=joint', '--with', 'load_torque=0.5',
+              '--step', '2bar', '--duration', '1', '--json').out
+    table = json.loads(out)
+    last = dict(zip(table['columns'], table['rows'][-1]))
+    assert {'flexor_pressure_Pa', 'extensor_pressure_Pa', 'angle_rad'} <= set(last)
+    joint = load_joint()
+    balanced = brentq(lambda a: joint_forward(joint, a, 2e5, 2e5).torque + 0.5,
+                      joint.min_angle, joint.max_angle, xtol=1e-15)
+    assert last['angle_rad'] == pytest.approx(balanced, abs=1e-6)
