@@ -87,9 +87,10 @@ class JointInputs:
     def diagnosis(self, level, fragment='', again=None):
         """Wait for a diagnostic of the node at ``level`` whose message has ``fragment``."""
         def seen():
-            return any(s.level == level and s.name.startswith(self.namespace)
-                       and fragment in s.message for a in self.diagnostics[-1:]
-                       for s in a.status)
+            # the node's latest: other nodes of the run may publish /diagnostics too
+            ours = [s for a in self.diagnostics for s in a.status
+                    if s.name == f'{self.namespace}/joint_node'][-1:]
+            return any(s.level == level and fragment in s.message for s in ours)
         self.probe.wait_for(seen, f'a diagnostic at level {level!r} saying {fragment!r}',
                             again=again)
 

@@ -225,8 +225,11 @@ def test_diagnostics_report_ok_then_error(muscle_node, probe):
     diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
 
     def latest_level(level):
-        return lambda: any(s.level == level and s.name.startswith(NS) for a in diagnostics[-1:]
-                           for s in a.status)
+        # the node's latest diagnostic: other nodes of the run may publish /diagnostics too
+        def ours():
+            return [s for a in diagnostics for s in a.status
+                    if s.name == f'{NS}/muscle_node'][-1:]
+        return lambda: any(s.level == level for s in ours())
 
     inputs.send(2e5, 0.095)
     probe.wait_for(latest_level(DiagnosticStatus.OK), 'an OK diagnostic')
@@ -329,9 +332,10 @@ def test_no_command_from_a_stale_length(probe, ros_context, muscle):
         probe.wait_for(lambda: commands, 'a pressure command', again=fresh_target)
 
         def said(level, fragment):
-            return lambda: any(s.level == level and s.name.startswith('/stale')
-                               and fragment in s.message
-                               for a in diagnostics[-1:] for s in a.status)
+            def ours():         # the node's latest: other nodes publish /diagnostics too
+                return [s for a in diagnostics for s in a.status
+                        if s.name == '/stale/muscle_node'][-1:]
+            return lambda: any(s.level == level and fragment in s.message for s in ours())
 
         # targets alone, the length no longer streaming
         probe.wait_for(said(DiagnosticStatus.ERROR, 'length is stale'),
