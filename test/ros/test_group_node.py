@@ -127,15 +127,21 @@ def test_the_diagnostics_report_each_muscle(group_node, probe, arm):
     prefix = '/arm/group_node/'
 
     def reported():
-        for array in arrays:
+        for array in reversed(arrays):             # the latest that says it
             statuses = {s.name: s for s in array.status}
             wrist = statuses.get(prefix + 'wrist_flexor')
             if wrist is not None and 'not finite' in wrist.message:
                 return statuses
         return None
-    probe.wait_for(reported, 'a diagnostic of the bad wrist_flexor pressure',
-                   again=lambda: inputs.pressures.publish(values(['wrist_flexor'],
-                                                                 [math.nan])))
+
+    def publish():
+        # the others' inputs kept fresh meanwhile (a loaded machine's wait can outlast
+        # input_timeout, and a stale input is rightly a WARN), the wrist's not finite
+        good = [n for n in arm.names if n != 'wrist_flexor']
+        inputs.lengths.publish(values(good, [0.095] * len(good)))
+        inputs.pressures.publish(values(good + ['wrist_flexor'],
+                                        [2e5 + AMBIENT] * len(good) + [math.nan]))
+    probe.wait_for(reported, 'a diagnostic of the bad wrist_flexor pressure', again=publish)
     statuses = reported()
     assert all(prefix + name in statuses for name in arm.names)
     assert statuses[prefix + 'elbow_flexor'].message == 'ok'
