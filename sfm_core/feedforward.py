@@ -62,6 +62,24 @@ class FeedForward(NamedTuple):
         return plant.state([self.pressure[0]], self.length[0], self.length_rate[0])
 
 
+def _trajectory(time, name: str, values) -> tuple[np.ndarray, np.ndarray]:
+    """``time`` and the trajectory ``values`` of ``name`` as float arrays, checked.
+
+    Raises
+    ------
+    ValueError
+        For fewer than three times, times that do not increase, or values of another
+        length.
+    """
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if time.ndim != 1 or len(time) < 3 or not np.all(np.diff(time) > 0.0):
+        raise ValueError('time: expected at least three increasing samples')
+    if values.shape != time.shape:
+        raise ValueError(f'{name}: expected {len(time)} samples, got {values.shape}')
+    return time, values
+
+
 def valve_command_at(plant: Plant, pressure: float, pressure_rate: float, length: float,
                      length_rate: float = 0.0) -> tuple[float, FlowCommand]:
     """The mass flow [kg/s] and the flow valve's command that move the chamber so.
@@ -140,12 +158,7 @@ def flow_feedforward(plant: Plant, time: Sequence[float], force: Sequence[float]
     """
     if not isinstance(plant.valve, FlowValve) or plant.chambers != 1:
         raise ValueError('plant: expected one muscle with a FlowValve')
-    time = np.asarray(time, dtype=float)
-    force = np.asarray(force, dtype=float)
-    if time.ndim != 1 or len(time) < 3 or not np.all(np.diff(time) > 0.0):
-        raise ValueError('time: expected at least three increasing samples')
-    if force.shape != time.shape:
-        raise ValueError(f'force: expected {len(time)} samples, got {force.shape}')
+    time, force = _trajectory(time, 'force', force)
     if length is not None:
         lengths = np.broadcast_to(np.asarray(length, dtype=float), time.shape).copy()
         length_rate = np.gradient(lengths, time, edge_order=2)
@@ -233,12 +246,7 @@ def joint_flow_feedforward(plant: Plant, time: Sequence[float], angle: Sequence[
     from .joint import joint_inverse
     if not isinstance(plant.valve, FlowValve) or not isinstance(plant.load, JointLoad):
         raise ValueError('plant: expected a JointLoad with a FlowValve')
-    time = np.asarray(time, dtype=float)
-    angle = np.asarray(angle, dtype=float)
-    if time.ndim != 1 or len(time) < 3 or not np.all(np.diff(time) > 0.0):
-        raise ValueError('time: expected at least three increasing samples')
-    if angle.shape != time.shape:
-        raise ValueError(f'angle: expected {len(time)} samples, got {angle.shape}')
+    time, angle = _trajectory(time, 'angle', angle)
     stiffness = np.broadcast_to(np.asarray(stiffness, dtype=float), time.shape)
     joint = plant.load.joint
     torque = (joint_torque(plant.load, time, angle) if torque is None

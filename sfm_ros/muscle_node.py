@@ -175,16 +175,25 @@ class MuscleNode(ModelNode):
         if self._state_pub.get_subscription_count():
             self._state_pub.publish(conversions.state_message(record, stamp))
 
-    def _on_force_target(self, message: Float64) -> None:
-        # the command is computed at the latest length: never from a stale one
+    def _target_record(self, force: float, topic: str, output: str):
+        """The inverse solve of a target at the latest length, or None (said why).
+
+        Never from a stale length: the command is withheld, and the diagnostics say so.
+        """
         timeout = self._setting('input_timeout')
         if self.stale_input({'length': self._length_time}, timeout):
-            self.withhold(f'force_target {message.data} N: no pressure_command, the length '
-                          f'is stale (older than {timeout} s)')
-            return
-        record, error = self._solve_inverse(message.data, math.nan)
+            self.withhold(f'{topic} {force} N: no {output}, the length is stale (older '
+                          f'than {timeout} s)')
+            return None
+        record, error = self._solve_inverse(force, math.nan)
         if error:
-            self.warn(f'force_target {message.data} N: {error}')
+            self.warn(f'{topic} {force} N: {error}')
+            return None
+        return record
+
+    def _on_force_target(self, message: Float64) -> None:
+        record = self._target_record(message.data, 'force_target', 'pressure_command')
+        if record is None:
             return
         self._command_pub.publish(conversions.pressure_message(
             record.pressure, self._setting('pressure_reference'),
@@ -198,14 +207,8 @@ class MuscleNode(ModelNode):
                           '(valve: flow configures a flow valve; force_target serves '
                           'a regulator)')
             return
-        timeout = self._setting('input_timeout')
-        if self.stale_input({'length': self._length_time}, timeout):
-            self.withhold(f'force_trajectory {message.force} N: no valve_command, the '
-                          f'length is stale (older than {timeout} s)')
-            return
-        record, error = self._solve_inverse(message.force, math.nan)
-        if error:
-            self.warn(f'force_trajectory {message.force} N: {error}')
+        record = self._target_record(message.force, 'force_trajectory', 'valve_command')
+        if record is None:
             return
         stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
         previous, self._previous_target = self._previous_target, (stamp, record.pressure)
