@@ -87,6 +87,15 @@ class Client(Node):
                                    f'{timeout} s: is the node running in this namespace?')
             rclpy.spin_once(self, timeout_sec=0.05)
 
+    def wait_for_publishers(self, subscription, timeout=DISCOVERY_TIMEOUT) -> None:
+        """Wait until the node publishes to ``subscription`` (or fail after ``timeout``)."""
+        end = time.monotonic() + timeout
+        while subscription.get_publisher_count() == 0:
+            if time.monotonic() > end:
+                raise TimeoutError(f'no publisher on {subscription.topic_name} after '
+                                   f'{timeout} s: is the node running in this namespace?')
+            rclpy.spin_once(self, timeout_sec=0.05)
+
     def call(self, service_type, name, request):
         """Call the node's service ``name`` and return its response."""
         client = self.create_client(service_type, self.topic(name))
@@ -116,10 +125,11 @@ def _publish(client: Client, args, pressures) -> None:
                                            OUTPUT_QOS)
     length_pub = client.create_publisher(Float64, client.topic('length'), OUTPUT_QOS)
     forces = []
-    client.create_subscription(Float64, client.topic('force'),
-                               lambda m: forces.append(m.data), SENSOR_QOS)
+    force_sub = client.create_subscription(Float64, client.topic('force'),
+                                           lambda m: forces.append(m.data), SENSOR_QOS)
     client.wait_for_subscribers(pressure_pub)
     client.wait_for_subscribers(length_pub)
+    client.wait_for_publishers(force_sub)
     period = 1.0 / args.rate
     for gauge in pressures:
         length_pub.publish(Float64(data=args.length))
@@ -133,31 +143,49 @@ def _publish(client: Client, args, pressures) -> None:
 
 
 def _group_publish(client: Client, args) -> None:
-    """Publish a group's named pressures and lengths ``--count`` times at ``--rate``."""
+    """Publish a group's named pressures and lengths ``--count`` times at ``--rate``.
+
+    After each pair, print the forces the node answers with for that stamp (it stamps
+    its outputs with the input's); ``null`` if none came within ``DISCOVERY_TIMEOUT``.
+    """
     pressures = client.create_publisher(MuscleValues, client.topic('pressures'), OUTPUT_QOS)
     lengths = client.create_publisher(MuscleValues, client.topic('lengths'), OUTPUT_QOS)
-    forces = []
-    client.create_subscription(MuscleValues, client.topic('forces'),
-                               lambda m: forces.append(dict(zip(m.name, m.value))),
-                               SENSOR_QOS)
+    answers = {}                       # stamp -> the latest forces the node sent for it
+    forces = client.create_subscription(
+        MuscleValues, client.topic('forces'),
+        lambda m: answers.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec),
+                                      dict(zip(m.name, m.value))), SENSOR_QOS)
     client.wait_for_subscribers(pressures)
     client.wait_for_subscribers(lengths)
+    # the answer is lost if the node's publisher has not matched ours yet
+    client.wait_for_publishers(forces)
     absolute = args.reference == 'absolute'
+    expected = {n for n, _ in args.pressure} & {n for n, _ in args.length}
     for _ in range(args.count):
         stamp = client.get_clock().now().to_msg()
-        message = MuscleValues(name=[n for n, _ in args.length],
-                               value=[v for _, v in args.length])
-        message.header.stamp = stamp
-        lengths.publish(message)
-        message = MuscleValues(name=[n for n, _ in args.pressure],
-                               value=[v + args.ambient if absolute else v
-                                      for _, v in args.pressure])
-        message.header.stamp = stamp
-        pressures.publish(message)
-        end = time.monotonic() + 1.0 / args.rate
-        while time.monotonic() < end:
-            rclpy.spin_once(client, timeout_sec=max(0.0, end - time.monotonic()))
-        _print({'forces': forces[-1] if forces else None})
+        length_array = MuscleValues(name=[n for n, _ in args.length],
+                                    value=[v for _, v in args.length])
+        pressure_array = MuscleValues(name=[n for n, _ in args.pressure],
+                                      value=[v + args.ambient if absolute else v
+                                             for _, v in args.pressure])
+        length_array.header.stamp = pressure_array.header.stamp = stamp
+        key = (stamp.sec, stamp.nanosec)
+        pace = time.monotonic() + 1.0 / args.rate
+        end = time.monotonic() + DISCOVERY_TIMEOUT
+        while True:
+            lengths.publish(length_array)
+            pressures.publish(pressure_array)
+            # the node's side of the match can lag ours, and a best-effort answer sent
+            # before it is lost: the same stamped pair again, until the answer comes
+            resend = time.monotonic() + 0.2
+            while time.monotonic() < resend and not expected <= set(answers.get(key, ())):
+                rclpy.spin_once(client, timeout_sec=0.05)
+            if not expected or expected <= set(answers.get(key, ())) or \
+                    time.monotonic() > end:
+                break
+        while time.monotonic() < pace:
+            rclpy.spin_once(client, timeout_sec=max(0.0, pace - time.monotonic()))
+        _print({'forces': answers.pop(key, None)})
 
 
 def _named(kind: str):
