@@ -34,7 +34,8 @@ from . import equilibrium, kernel
 logger = logging.getLogger(__name__)
 #: Inlined where they are called (numba's IR inlining): a batch solve runs ~20 % faster.
 _INLINED = {'_named', '_halley', '_converged', 'fibre_strain', 'shape_functions',
-            'curve_point', '_model_step', 'state', '_record', '_precheck', 'slack_angle'}
+            'curve_point', 'curve_terms', '_model_step', 'state', 'state_terms', '_record',
+            '_precheck', 'slack_angle', '_taut_status', '_pull'}
 
 
 def plain_copies(prefix: str) -> dict:

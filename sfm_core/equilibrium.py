@@ -36,7 +36,7 @@ Everything here is plain arithmetic on floats with :mod:`math`, so that
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 import numpy as np
 
@@ -44,7 +44,7 @@ from .params import ModelConstants, MuscleParameters
 
 # Below this angle the shape functions are their Taylor series (to phi^15, exact to
 # rounding there): the closed forms lose about 2 log10(1/phi) digits to cancellation.
-SMALL_ANGLE = 0.25
+SMALL_ANGLE: Final = 0.25
 
 
 def _named(cls, fields):
@@ -102,17 +102,19 @@ def fibre_strain(c: ModelConstants, length: float, b_minus_1: float) -> float:
     return (length - c.initial_length) / c.initial_length * (1.0 + b_minus_1) + b_minus_1
 
 
-def curve_point(c: ModelConstants, length: float, phi: float,
-                with_force: bool = True) -> CurvePoint:
-    """The equilibrium curve of ``length`` [m] at the angle ``phi`` [rad], 0 <= phi <= pi/2.
+def curve_terms(c: ModelConstants, length: float, phi: float
+                ) -> tuple[float, float, float, float, float, float, float, float]:
+    """The equilibrium curve of ``length`` [m] at ``phi`` [rad], as plain floats.
 
-    The pressure p at which phi is an equilibrium (eq. 4 solved for p), the force F
-    there (eq. 5), and their derivatives along the curve; the force NaN unless
-    ``with_force`` (a search by pressure needs none).
+    ``(p, dp/dphi, P, dP/dphi, fibre strain, a, sin phi, cos phi)``: the pressure at
+    which phi is an equilibrium (eq. 4 solved for p), its slope along the curve, the
+    lever P it multiplies and that one's slope, the fibre strain T / (Ef Af) and the
+    shape function a there. A plain tuple, which compiled code passes unboxed: a
+    warm-started search needs only the first two, at the cost of a few multiplications.
     """
     a, d, b_minus_1, a_slope, d_slope, sin_phi, cos_phi = shape_functions(phi)
     # the record unpacked once: a field lookup costs as much as a multiplication here
-    quarter_k, cap_stretch, r0, _, l0, ef_af, fibre_sum, count, _, _, _ = c
+    quarter_k, cap_stretch, r0, _, l0, _, fibre_sum, _, _, _, _ = c
     quarter_length, per_length = 0.25 * length, 1.0 / length
     strain = fibre_strain(c, length, b_minus_1)
     resisting = (length * quarter_k * a + cap_stretch * (1.0 + b_minus_1)
@@ -123,9 +125,24 @@ def curve_point(c: ModelConstants, length: float, phi: float,
     per_pushed = 1.0 / pushed          # one division: the search waits on each
     pressure = resisting * per_pushed
     pressure_slope = (resisting_slope - pressure * pushed_slope) * per_pushed
+    return pressure, pressure_slope, pushed, pushed_slope, strain, a, sin_phi, cos_phi
+
+
+def curve_point(c: ModelConstants, length: float, phi: float,
+                with_force: bool = True) -> CurvePoint:
+    """The equilibrium curve of ``length`` [m] at the angle ``phi`` [rad], 0 <= phi <= pi/2.
+
+    The pressure p at which phi is an equilibrium (eq. 4 solved for p), the force F
+    there (eq. 5), and their derivatives along the curve; the force NaN unless
+    ``with_force`` (a search by pressure needs none).
+    """
+    (pressure, pressure_slope, pushed, pushed_slope, strain, a, sin_phi,
+     cos_phi) = curve_terms(c, length, phi)
     if not with_force:
         return _new_named(CurvePoint, (pressure, pressure_slope, pushed, pushed_slope,
                                        math.nan, math.nan, sin_phi, cos_phi))
+    _, _, r0, _, l0, ef_af, _, count, _, _, _ = c
+    quarter_length = 0.25 * length
     tan_half = sin_phi / (1.0 + cos_phi)
     max_radius = r0 + 0.5 * length * tan_half
     area = math.pi * max_radius * max_radius
@@ -151,6 +168,29 @@ class State(NamedTuple):
     volume: float             # the chamber's volume         [m^3]
 
 
+def state_terms(c: ModelConstants, pressure: float, length: float, phi: float
+                ) -> tuple[float, float, float, float, float, float, float, float]:
+    """:func:`state`'s fields as a plain tuple, which compiled code passes unboxed."""
+    # by index: an unpacked, unused float is boxed in compiled code
+    shape = shape_functions(phi)
+    d, b_minus_1, d_slope, sin_phi, cos_phi = shape[1], shape[2], shape[4], shape[5], shape[6]
+    _, _, r0, ri, _, ef_af, _, count, _, _, _ = c
+    strain = fibre_strain(c, length, b_minus_1)
+    tension = ef_af * strain
+    # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
+    max_radius = r0 + 0.5 * length * sin_phi / (1.0 + cos_phi)
+    force = count * tension - pressure * math.pi * max_radius * max_radius
+    if phi < SMALL_ANGLE:         # d' - 2/3 cancels at small phi: h's own series
+        x = phi * phi
+        h = x * (2 / 15 + x * (2 / 63 + x * (4 / 675 + x * (2 / 2079 + x * (
+            2764 / 19348875 + x * 4 / 200475)))))
+    else:
+        h = 0.5 * d_slope - 1.0 / 3.0
+    volume = math.pi * length * (r0 * r0 + length * (0.5 * r0 * d + 0.25 * length * h))
+    return (0.5 * length / sin_phi, length * (1.0 + b_minus_1), tension, force, max_radius,
+            (max_radius - ri) / ri, strain, volume)
+
+
 def state(c: ModelConstants, pressure: float, length: float, phi: float) -> State:
     """The :class:`State` at an equilibrium angle 0 < phi <= pi / 2.
 
@@ -159,24 +199,7 @@ def state(c: ModelConstants, pressure: float, length: float, phi: float) -> Stat
     length with r = r0 + R (cos psi - cos phi), z = R sin psi, and
     h = (sin phi - phi cos phi - sin^3 phi / 3) / sin^3 phi = (d' - 2/3) / 2.
     """
-    _, d, b_minus_1, _, d_slope, sin_phi, cos_phi = shape_functions(phi)
-    strain = fibre_strain(c, length, b_minus_1)
-    tension = c.fibre_stiffness * strain
-    # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
-    max_radius = c.end_cap_radius + 0.5 * length * sin_phi / (1.0 + cos_phi)
-    force = c.fibre_count * tension - pressure * math.pi * max_radius * max_radius
-    if phi < SMALL_ANGLE:         # d' - 2/3 cancels at small phi: h's own series
-        x = phi * phi
-        h = x * (2 / 15 + x * (2 / 63 + x * (4 / 675 + x * (2 / 2079 + x * (
-            2764 / 19348875 + x * 4 / 200475)))))
-    else:
-        h = 0.5 * d_slope - 1.0 / 3.0
-    r0 = c.end_cap_radius
-    volume = math.pi * length * (r0 * r0 + length * (0.5 * r0 * d + 0.25 * length * h))
-    return _new_named(State, (0.5 * length / sin_phi, length * (1.0 + b_minus_1), tension,
-                              force, max_radius,
-                              (max_radius - c.chamber_radius) / c.chamber_radius, strain,
-                              volume))
+    return _new_named(State, state_terms(c, pressure, length, phi))
 
 
 def straight_state(c: ModelConstants, pressure: float, length: float) -> State:

@@ -264,18 +264,45 @@ def group_forward(group: MuscleGroup, indices: Sequence[int], pressures: Sequenc
     return records
 
 
-def group_pulls(group: MuscleGroup, indices: Sequence[int], pressures: Sequence[float],
-                lengths: Sequence[float]) -> tuple[list[float], list[int]]:
-    """The pulls [N] and statuses of the muscles at ``indices``: one compiled call.
+def group_pulls(group: MuscleGroup, pressures: Sequence[float], lengths: Sequence[float],
+                indices: Sequence[int] | None = None, angles: list[float] | None = None
+                ) -> tuple[list[float], list[int]]:
+    """The pulls [N] and status codes of the muscles at ``indices``: one compiled call.
 
-    Each pull is :meth:`Equilibrium.pull` of that muscle's :func:`sfm_core.solve_force`
-    at its gauge pressure [Pa] and length [m] (F where it pulls, 0 where it cannot, NaN
-    where the record does not say), to the bit; no records are built, which is what a
-    node serving dozens of muscles at 1 kHz needs.
+    Parameters
+    ----------
+    group : MuscleGroup
+    pressures, lengths : sequence of float [Pa gauge], [m]
+        The whole group's, by muscle (as a node keeps them); only ``indices``' are read.
+    indices : sequence of int, optional
+        The muscles to solve, in the order of the result; default all.
+    angles : list of float [rad], optional
+        The whole group's last wall angles (NaN: none), updated in place: a stream's
+        next solve starts from them (:func:`sfm_core.kernel.warm_angle`), several
+        times faster at 1 kHz. Without them every solve is the full search.
+
+    Returns
+    -------
+    pulls : list of float [N]
+        :meth:`Equilibrium.pull` of each muscle's :func:`sfm_core.solve_force` (F where
+        it pulls, 0 where it cannot, NaN where the record does not say): to the bit
+        without ``angles``; with them, to the search's accuracy (1e-12 relative, or the
+        rounding of a force that is a difference of large terms).
+    statuses : list of int
+        Each one's :class:`Status` code. No records are built: what a node serving
+        dozens of muscles at 1 kHz needs.
     """
-    constants = group.constants
-    return pulls_kernel([constants[i] for i in indices], list(map(float, pressures)),
-                        list(map(float, lengths)))
+    count = len(group.names)
+    if len(pressures) != count or len(lengths) != count:
+        raise ValueError(f'pressures and lengths: one per muscle of the group ({count}), '
+                         f'not {len(pressures)} and {len(lengths)}')
+    if angles is None:
+        angles = [math.nan] * count
+    elif len(angles) != count:
+        raise ValueError(f'angles: one per muscle of the group ({count}), not {len(angles)}')
+    return pulls_kernel(group.constants, list(range(count)) if indices is None
+                        else list(indices), list(map(float, pressures)),
+                        list(map(float, lengths)), angles)
 
 
 def group_inverse(group: MuscleGroup, indices: Sequence[int], forces: Sequence[float],

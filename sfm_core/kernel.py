@@ -28,33 +28,44 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import Final
 
-from .equilibrium import (CurvePoint, curve_point, force_sensitivities, state,
-                          straight_sensitivities, straight_state)
+from .equilibrium import (CurvePoint, curve_point, curve_terms, force_sensitivities, state,
+                          state_terms, straight_sensitivities, straight_state)
 from .params import ModelConstants
 from .results import Status
 
+# Final: mypyc reads these as constants (a module global is a dict lookup each time)
 #: Iterations allowed before a solve reports ``NOT_CONVERGED``.
-MAX_ITERATIONS = 200
+MAX_ITERATIONS: Final = 200
 #: Convergence: the error a step leaves, relative to the angle ...
-_TOLERANCE = 4.0 * sys.float_info.epsilon
+_TOLERANCE: Final = 4.0 * sys.float_info.epsilon
 #: ... and in absolute terms [rad]: a relative tolerance of a subnormal angle is 0.
-_ANGLE_FLOOR = 1e-300
+_ANGLE_FLOOR: Final = 1e-300
 #: Steps below this (relative) are local enough for the curvature-based stop.
-_LOCAL_STEP = 1e-6
+_LOCAL_STEP: Final = 1e-6
 #: A search bounded by the peak stops, root-less, once the peak is pinned this close.
-_PEAK_WIDTH = 1e-10
+_PEAK_WIDTH: Final = 1e-10
 #: The first probe past a dip of the force, as a share of the search interval.
-_DIP_PROBE = 2.0 ** -10
-_HALF_PI = 0.5 * math.pi
-_NAN = math.nan
+_DIP_PROBE: Final = 2.0 ** -10
+_HALF_PI: Final = 0.5 * math.pi
+_NAN: Final = math.nan
 # the kernel compares plain ints (numba compiles it as it is)
-(_OK, _SLACK, _NO_PULL, _STRAIN_LIMIT, _NO_EQUILIBRIUM, _UNREACHABLE, _NOT_CONVERGED,
- _INVALID_INPUT, _FIBRE_LIMIT) = [int(s) for s in Status]
+_OK: Final = int(Status.OK)
+_SLACK: Final = int(Status.SLACK)
+_NO_PULL: Final = int(Status.NO_PULL)
+_STRAIN_LIMIT: Final = int(Status.STRAIN_LIMIT)
+_NO_EQUILIBRIUM: Final = int(Status.NO_EQUILIBRIUM)
+_UNREACHABLE: Final = int(Status.UNREACHABLE)
+_NOT_CONVERGED: Final = int(Status.NOT_CONVERGED)
+_INVALID_INPUT: Final = int(Status.INVALID_INPUT)
+_FIBRE_LIMIT: Final = int(Status.FIBRE_LIMIT)
 #: A result record's 12 values (:class:`Equilibrium`'s order) and its status code.
 Record = tuple[tuple[float, ...], int]
 # what _first_root finds: the angle (FOUND), none below the upper end (NONE), or gives up
-_FOUND, _NONE, _FAILED = 0, 1, 2
+_FOUND: Final = 0
+_NONE: Final = 1
+_FAILED: Final = 2
 
 
 def _halley(step: float, bend: float) -> float:
@@ -219,6 +230,20 @@ def slack_angle(c: ModelConstants, length: float) -> float:
     return min(math.sqrt(6.0 * contraction * (1.0 + 0.3 * contraction)), _HALF_PI)
 
 
+def _taut_status(c: ModelConstants, phi: float, curvature_radius: float, tension: float,
+                 force: float, max_strain: float, fibre_strain: float) -> int:
+    """The status of a state at an angle on the curve (or phi = 0, stretched straight)."""
+    if tension <= 0.0:
+        return _SLACK
+    # (comparisons, not math.isfinite: mypyc compiles these, and calls that)
+    if not (-math.inf < force < math.inf
+            and (phi == 0.0 or -math.inf < curvature_radius < math.inf)):
+        return _NO_EQUILIBRIUM
+    return (_FIBRE_LIMIT if fibre_strain > c.max_fibre_strain
+            else _NO_PULL if force <= 0.0
+            else _STRAIN_LIMIT if max_strain > c.max_strain else _OK)
+
+
 def _record(c: ModelConstants, pressure: float, length: float, phi: float,
             status: int) -> Record:
     """``(values, status)`` of the result record at an angle (see :class:`Equilibrium`)."""
@@ -227,15 +252,9 @@ def _record(c: ModelConstants, pressure: float, length: float, phi: float,
     if status == _OK and (phi > 0.0 or (phi == 0.0 and length > c.initial_length)):
         s = state(c, pressure, length, phi) if phi > 0.0 else straight_state(
             c, pressure, length)
-        if s.fibre_tension <= 0.0:
-            status = _SLACK
-        elif not (math.isfinite(s.force)
-                  and (phi == 0.0 or math.isfinite(s.curvature_radius))):
-            status = _NO_EQUILIBRIUM
-        else:
-            status = (_FIBRE_LIMIT if s.fibre_strain > c.max_fibre_strain
-                      else _NO_PULL if s.force <= 0.0
-                      else _STRAIN_LIMIT if s.max_strain > c.max_strain else _OK)
+        status = _taut_status(c, phi, s.curvature_radius, s.fibre_tension, s.force,
+                              s.max_strain, s.fibre_strain)
+        if status != _SLACK and status != _NO_EQUILIBRIUM:
             return (s.force, pressure, length, contraction, phi, s.curvature_radius,
                     s.fibre_length, s.fibre_tension, s.max_radius, s.max_strain,
                     s.fibre_strain, s.volume), status
@@ -325,31 +344,110 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float,
     return force_sensitivities(c, pressure, length, phi)
 
 
-def pull_kernel(c: ModelConstants, pressure: float, length: float) -> tuple[float, int]:
-    """The pull [N] on the load at a gauge pressure [Pa] and length [m], and the status.
-
-    :meth:`Equilibrium.pull` of :func:`forward_kernel`'s record: F where the muscle
-    pulls, 0 where it cannot (slack, no pull), NaN where the record does not say.
-    """
-    values, status = forward_kernel(c, pressure, length)
+def _pull(force: float, status: int) -> float:
+    """:meth:`Equilibrium.pull` of a record's force and status [N]."""
     if status == _OK or status == _STRAIN_LIMIT:
-        return values[0], status
+        return force
     if status == _SLACK or status == _NO_PULL:
-        return 0.0, status
-    return _NAN, status
+        return 0.0
+    return _NAN
 
 
-def pulls_kernel(constants: list[ModelConstants], pressures: list[float],
-                 lengths: list[float]) -> tuple[list[float], list[int]]:
-    """:func:`pull_kernel` of each muscle (its constants) at its pressure and length.
+#: Newton steps a warm-started search may take before the full search takes over.
+_WARM_ITERATIONS: Final = 6
 
-    One call for a group's muscles: the loop runs compiled, with no record built.
+
+def warm_angle(c: ModelConstants, pressure: float, length: float, guess: float) -> float:
+    """The forward solve's wall angle [rad], searched from ``guess``; NaN if not proven.
+
+    Newton (with Halley's correction, and the tolerance of the full search) on the
+    curve's pressure from a nearby angle, such as the last solve's of a muscle streamed
+    at 1 kHz. :func:`forward_kernel` takes the tube as straight for p <= max(p(slack
+    angle), p*), else the first root past the slack angle. Past it the curve's pressure
+    rises to at most one peak and then only falls (the module's docstring), so a root
+    where it rises is that first root, and p exceeds p(slack angle) there; p > p* is
+    checked. A start or a step outside (slack angle, pi / 2), a falling slope, or no
+    convergence in a few steps proves nothing: NaN, and the caller runs the full search.
+    """
+    start = slack_angle(c, length)
+    if not (start < guess < _HALF_PI and pressure > c.inflation_pressure):
+        return _NAN
+    x = guess
+    # the curve's plain terms, not its point: this search runs at a group's stream rate
+    terms = curve_terms(c, length, x)
+    g, slope = terms[0] - pressure, terms[1]
+    curvature, bend = math.inf, 0.0
+    for _ in range(_WARM_ITERATIONS):
+        if not slope > 0.0:            # (NaN fails too)
+            return _NAN
+        step = g / slope
+        if _converged(step, x, curvature):
+            root = x - step
+            return root if start < root < _HALF_PI else _NAN
+        new = x - _halley(step, bend)
+        if not start < new < _HALF_PI:
+            return _NAN
+        terms = curve_terms(c, length, new)
+        g_new, slope_new = terms[0] - pressure, terms[1]
+        spread = (new - x) * slope_new
+        if spread != 0.0:
+            bend = (slope_new - slope) / spread
+            curvature = abs(bend)
+        x, g, slope = new, g_new, slope_new
+    return _NAN
+
+
+#: Within this of a status's limit (relative), a warm solve's status is the full one's.
+_LIMIT_MARGIN: Final = 1e-12
+
+
+def _near_a_limit(c: ModelConstants, pressure: float, tension: float, force: float,
+                  max_radius: float, max_strain: float, fibre_strain: float) -> bool:
+    """True where a state lies within rounding of a status's limit.
+
+    There the two searches' roots (equal to 4 eps in the angle) may fall on either side:
+    fibres just taut (T = 0), a pull of 0, the hoop or the fibre strain at its bound.
+    """
+    margin = _LIMIT_MARGIN
+    pushed = pressure * math.pi * max_radius * max_radius
+    return (abs(fibre_strain) <= margin
+            or abs(fibre_strain - c.max_fibre_strain) <= margin
+            or abs(force) <= margin * (c.fibre_count * abs(tension) + pushed)
+            or abs(max_strain - c.max_strain) <= margin * (1.0 + max_strain))
+
+
+def pulls_kernel(constants: list[ModelConstants], indices: list[int],
+                 pressures: list[float], lengths: list[float],
+                 angles: list[float]) -> tuple[list[float], list[int]]:
+    """The pulls [N] and statuses of the muscles at ``indices``: one call for a group.
+
+    ``constants``, ``pressures`` (gauge) [Pa], ``lengths`` [m] and ``angles`` [rad] are
+    the whole group's, by muscle. Each pull is :meth:`Equilibrium.pull` of
+    :func:`forward_kernel`'s record: F where the muscle pulls, 0 where it cannot (slack,
+    no pull), NaN where the record does not say. ``angles`` holds each muscle's last
+    wall angle (NaN: none, or not to be used), and is updated in place: a muscle with
+    one is solved by :func:`warm_angle`, to the full search's accuracy rather than to
+    its bit; by the full search where that proves nothing, or where the state lies
+    within rounding of a status's limit (:func:`_near_a_limit`).
     """
     forces: list[float] = []
     statuses: list[int] = []
-    for i in range(len(constants)):
-        force, status = pull_kernel(constants[i], pressures[i], lengths[i])
-        forces.append(force)
+    for i in indices:
+        c, pressure, length = constants[i], pressures[i], lengths[i]
+        phi = _NAN
+        if -math.inf < pressure < math.inf and _precheck(c, length) == _OK:
+            phi = warm_angle(c, pressure, length, angles[i])
+        if phi == phi:
+            fields = state_terms(c, pressure, length, phi)      # State's order
+            force = fields[3]
+            status = _taut_status(c, phi, fields[0], fields[2], force, fields[5], fields[6])
+            if _near_a_limit(c, pressure, fields[2], force, fields[4], fields[5], fields[6]):
+                phi = _NAN     # the full search's own rounding decides the status there
+        if phi != phi:
+            values, status = forward_kernel(c, pressure, length)
+            force, phi = values[0], values[4]
+        angles[i] = phi
+        forces.append(_pull(force, status))
         statuses.append(status)
     return forces, statuses
 

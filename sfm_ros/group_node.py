@@ -47,6 +47,7 @@ NODE_NAME = GROUP_FILE.node_name
 _PULLS = (Status.OK, Status.STRAIN_LIMIT)
 #: What a muscle's diagnostic says for each status (its code from the kernel).
 _REASONS = {int(s): f'{s.label}: {s.meaning}' for s in Status}
+_INVALID_INPUT = int(Status.INVALID_INPUT)
 
 
 class GroupNode(ModelNode):
@@ -85,6 +86,7 @@ class GroupNode(ModelNode):
         self._length_time = [None] * count
         self._why = ['waiting for pressure and length'] * count   # each muscle's status
         self._force = [math.nan] * count
+        self._angles = [math.nan] * count            # the last wall angles [rad]
         self._angle = {joint.name: math.nan for joint in self._group.joints}
         self._joint_why = {joint.name: 'waiting for its angle and pressures'
                            for joint in self._group.joints}
@@ -92,6 +94,8 @@ class GroupNode(ModelNode):
         for joint in self._group.joints:
             self._joint_of[joint.flexor] = self._joint_of[joint.extensor] = joint
         self._names_seen = (None, None)     # the last message's names and their lookup
+        self._names_list = list(self._group.names)
+        self._whole = list(range(count))    # the indices of a message of the whole group
 
         self._forces_pub = self.create_publisher(MuscleValues, 'forces', OUTPUT_QOS)
         self._commands_pub = self.create_publisher(MuscleValues, 'pressure_commands',
@@ -171,7 +175,8 @@ class GroupNode(ModelNode):
         if names != self._names_seen[0]:
             lookup = self._group.index
             found = [lookup.get(name, -1) for name in names]
-            self._names_seen = (list(names), found)
+            # the whole group in its order (a stream's case) is one object: stored at once
+            self._names_seen = (list(names), self._whole if found == self._whole else found)
         found = self._names_seen[1]
         if len(names) != len(values):
             self.warn(f'{topic}: {len(names)} names and {len(values)} values: only the '
@@ -197,31 +202,51 @@ class GroupNode(ModelNode):
         ambient = (self._settings['ambient_pressure']
                    if self._settings['pressure_reference'] == 'absolute' else 0.0)
         indices, readings = self._entries(message.name, message.value, 'pressures')
-        pressure, times, updated = self._pressure, self._pressure_time, []
-        for index, reading in zip(indices, readings):
-            gauge = reading - ambient
-            if 0.0 <= gauge < math.inf:            # (NaN fails too)
-                pressure[index], times[index] = gauge, arrival
-                updated.append(index)
-            else:
-                self._why[index] = conversions.gauge_pressure(
-                    reading, self._settings['pressure_reference'],
-                    self._settings['ambient_pressure']).error
-                pressure[index] = math.nan
+        gauges = [reading - ambient for reading in readings]
+        total = sum(gauges)
+        if total == total and total < math.inf and min(gauges, default=0.0) >= 0.0:
+            # the stream's case, every entry valid (a NaN or an inf makes the sum so)
+            self._store(indices, gauges, self._pressure, self._pressure_time, arrival)
+            updated = indices
+        else:
+            pressure, times, updated = self._pressure, self._pressure_time, []
+            for index, reading, gauge in zip(indices, readings, gauges):
+                if 0.0 <= gauge < math.inf:            # (NaN fails too)
+                    pressure[index], times[index] = gauge, arrival
+                    updated.append(index)
+                else:
+                    self._why[index] = conversions.gauge_pressure(
+                        reading, self._settings['pressure_reference'],
+                        self._settings['ambient_pressure']).error
+                    pressure[index] = math.nan
         self._update(updated, self.stamp_or(message.header.stamp, arrival))
 
     def _on_lengths(self, message: MuscleValues) -> None:
         arrival = self._now()
         indices, readings = self._entries(message.name, message.value, 'lengths')
-        length, times, updated = self._length, self._length_time, []
-        for index, value in zip(indices, readings):
-            if 0.0 < value < math.inf:
-                length[index], times[index] = value, arrival
-                updated.append(index)
-            else:
-                self._why[index] = input_error('length', value)
-                length[index] = math.nan
+        total = sum(readings)
+        if total < math.inf and min(readings, default=1.0) > 0.0:   # (NaN fails both)
+            self._store(indices, readings, self._length, self._length_time, arrival)
+            updated = indices
+        else:
+            length, times, updated = self._length, self._length_time, []
+            for index, value in zip(indices, readings):
+                if 0.0 < value < math.inf:
+                    length[index], times[index] = value, arrival
+                    updated.append(index)
+                else:
+                    self._why[index] = input_error('length', value)
+                    length[index] = math.nan
         self._update(updated, self.stamp_or(message.header.stamp, arrival))
+
+    def _store(self, indices, values, into, times, arrival) -> None:
+        """Valid ``values`` of the muscles at ``indices`` into ``into``, stamped ``arrival``."""
+        if indices is self._whole:                 # the whole group, in its order
+            into[:] = values
+            times[:] = [arrival] * len(values)
+            return
+        for index, value in zip(indices, values):
+            into[index], times[index] = value, arrival
 
     def _on_joint_states(self, message: JointState) -> None:
         arrival = self._now()
@@ -252,21 +277,36 @@ class GroupNode(ModelNode):
 
     def _update(self, indices, stamp) -> None:
         """Solve the updated muscles whose other input is known; publish what they give."""
-        pressure, length = self._pressure, self._length
-        ready = [i for i in indices if pressure[i] == pressure[i] and length[i] == length[i]]
-        if not ready:
+        if not indices:
             return
-        pulls, statuses = group_pulls(self._group, ready, [pressure[i] for i in ready],
-                                      [length[i] for i in ready])
+        # a muscle still without its other input is INVALID_INPUT to the kernel (a NaN),
+        # as no valid entry is: it keeps its status and gets no value
+        pulls, statuses = group_pulls(self._group, self._pressure, self._length, indices,
+                                      self._angles)
         group_names, why, force = self._group.names, self._why, self._force
-        for i, pull, status in zip(ready, pulls, statuses):
-            force[i] = pull
-            why[i] = None if pull == pull else _REASONS[status]
-        if all(pull == pull for pull in pulls):        # the stream's case: all served
-            names, forces = [group_names[i] for i in ready], pulls
+        total = sum(pulls)
+        if total == total:                         # the stream's case: all served
+            if indices is self._whole:
+                force[:], why[:] = pulls, [None] * len(pulls)
+                names = self._names_list
+            else:
+                for i, pull in zip(indices, pulls):
+                    force[i], why[i] = pull, None
+                names = [group_names[i] for i in indices]
+            forces, ready = pulls, indices
         else:
-            served = [(group_names[i], pull) for i, pull in zip(ready, pulls) if pull == pull]
-            names, forces = [n for n, _ in served], [f for _, f in served]
+            names, forces, ready = [], [], []
+            for i, pull, status in zip(indices, pulls, statuses):
+                if status == _INVALID_INPUT:
+                    continue
+                ready.append(i)
+                force[i] = pull
+                if pull == pull:
+                    why[i] = None
+                    names.append(group_names[i])
+                    forces.append(pull)
+                else:
+                    why[i] = _REASONS[status]
         if names:
             self._forces_pub.publish(_values(stamp, names, forces))
         if self._joint_of:
@@ -395,7 +435,9 @@ class GroupNode(ModelNode):
 
 
 def _values(stamp, names, values) -> MuscleValues:
-    message = MuscleValues(name=names, value=values)
+    # names from the group and floats from the core: rosidl's per-element checks (a
+    # tenth of a 64-muscle message's time) would find nothing
+    message = MuscleValues(name=names, value=values, check_fields=False)
     message.header.stamp = stamp
     return message
 

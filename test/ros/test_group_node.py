@@ -31,6 +31,15 @@ def arm():
     return load_group(ARM_FILE)
 
 
+def single_force(muscle, pressure, length):
+    """The single-muscle solve's force, as the group's stream is held to it.
+
+    A muscle's first solve is the full search's, to the bit; later ones start from its
+    last angle and agree to the search's accuracy (sfm_core.group.group_pulls).
+    """
+    return pytest.approx(solve_force(muscle, pressure, length).force, rel=1e-12)
+
+
 def values(names, numbers, stamp=None):
     message = MuscleValues(name=list(names), value=[float(v) for v in numbers])
     if stamp is not None:
@@ -75,7 +84,7 @@ def test_the_groups_forces_are_the_single_muscles(group_node, probe, arm):
     assert set(forces) == set(arm.names)          # every one pulls at these inputs
     for name, force in forces.items():
         muscle = arm.muscles[arm.index[name]]
-        assert force == solve_force(muscle, pressures[name], lengths[name]).force
+        assert force == single_force(muscle, pressures[name], lengths[name])
 
 
 def test_a_partial_message_updates_only_the_names_it_carries(group_node, probe, arm):
@@ -83,7 +92,7 @@ def test_a_partial_message_updates_only_the_names_it_carries(group_node, probe, 
     inputs.send({n: 0.095 for n in arm.names}, {n: 2e5 for n in arm.names})
     forces = inputs.send({}, {'elbow_flexor': 3e5})
     assert list(forces) == ['elbow_flexor']            # only what it updated
-    assert forces['elbow_flexor'] == solve_force(arm.muscles[0], 3e5, 0.095).force
+    assert forces['elbow_flexor'] == single_force(arm.muscles[0], 3e5, 0.095)
 
 
 def test_a_hostile_stream_leaves_every_valid_muscle_served(group_node, probe, arm):
@@ -112,8 +121,7 @@ def test_a_hostile_stream_leaves_every_valid_muscle_served(group_node, probe, ar
         served.update(zip(message.name, message.value))
         assert all(math.isfinite(v) for v in message.value)
     for name, pressure in good.items():
-        assert served[name] == solve_force(arm.muscles[arm.index[name]], pressure,
-                                           0.095).force
+        assert served[name] == single_force(arm.muscles[arm.index[name]], pressure, 0.095)
     # and the group still serves everyone afterwards
     forces = inputs.send({n: 0.095 for n in arm.names}, {n: 2e5 for n in arm.names})
     assert set(forces) == set(arm.names)
