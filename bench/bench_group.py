@@ -4,13 +4,14 @@
 
 Starts, each as its own process (own ROS domain, localhost discovery): the group node
 serving ``--muscles`` prototype muscles (a generated parameter file), bench/relay_node.py
-(which republishes the same MuscleValues array and does nothing else), and one
-muscle_node. For each it publishes at ``--rate`` for ``--seconds``: all the muscles'
-pressures in one MuscleValues message (the lengths sent once before), or for the muscle
-node one FluidPressure; and measures, from publishing to receiving the answer (matched
-by the stamp the output copies), p50 and p99 latency, the messages lost, the node's CPU
-(its user + system time over the stream's wall time, in cores) and its memory (resident
-set at the end).
+on the group node's executor (it republishes the same MuscleValues array and does
+nothing else), and one muscle_node. For each it publishes at ``--rate`` for
+``--seconds``, after a 3 s warm-up that is not counted: all the muscles' pressures in
+one MuscleValues message (the lengths sent once before), or for the muscle node one
+FluidPressure; and measures, from publishing to receiving the answer (matched by the
+stamp the output copies), p50 and p99 latency, the messages lost, the node's CPU (its
+user + system time over the stream's wall time, in cores) and its memory (resident set
+at the end).
 """
 
 import argparse
@@ -42,6 +43,10 @@ ROOT = Path(__file__).resolve().parent.parent
 AMBIENT = 101325.0
 LENGTH = 0.095
 TICKS = os.sysconf('SC_CLK_TCK')
+#: Messages streamed before each measured stream and not counted: the first seconds of
+#: a fresh driver and node (allocations, page faults, discovery's last traffic) lost
+#: several times more messages than the rest, so whichever ran first was worse off.
+WARM_UP = 3000
 
 
 def group_file(count: int, folder: Path) -> Path:
@@ -156,6 +161,8 @@ def run_group(name, command, file, muscles, count, rate):
             step = float(index % 10000)
             return stamped(MuscleValues(name=names, value=[p + step for p in absolute]),
                            index + 1)
+        # warm-up, not counted: its stamps lie past the measured ones
+        driver.stream(process.pid, pressures, lambda i: make(i + 2 * count), WARM_UP, rate)
         latencies, cores, memory = driver.stream(process.pid, pressures, make, count, rate)
         # an answer per message: keys are index + 1
         lost = count - sum(1 for i in range(1, count + 1) if i in driver.arrived)
@@ -197,6 +204,10 @@ def run_muscle(count, rate):
         for _ in range(20):
             length.publish(Float64(data=LENGTH))
             rclpy.spin_once(driver, timeout_sec=0.02)
+        # warm-up, not counted: pressures below the measured ones, whose forces it ignores
+        driver.stream(process.pid, pressure,
+                      lambda k: FluidPressure(fluid_pressure=1e5 + k + AMBIENT), WARM_UP, rate)
+        arrived.clear()
         latencies, cores, memory = driver.stream(
             process.pid, pressure, lambda k: FluidPressure(fluid_pressure=gauges[k] + AMBIENT),
             count, rate)
@@ -221,8 +232,8 @@ def main():
         file = group_file(args.muscles, Path(folder))
         group = run_group('group', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' /
                                         'group_node')], file, args.muscles, count, args.rate)
-    relay = run_group('relay', [str(ROOT / 'bench' / 'relay_node.py')], None, args.muscles,
-                      count, args.rate)
+    relay = run_group('relay', [str(ROOT / 'bench' / 'relay_node.py'), '--events'], None,
+                      args.muscles, count, args.rate)
     single = run_muscle(count, args.rate)
     rclpy.shutdown()
     for name, ((p50, p99), lost, cores, memory) in (('group_node', group), ('relay', relay),
@@ -236,7 +247,7 @@ def main():
     report.record('bench_group', [
         (f'group_node, {label}: pressures -> forces p50 / p99',
          f'{g50:.3f} / {g99:.3f} ms, lost {g_lost}',
-         f'bare relay {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
+         f'bare relay, same executor: {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
          f'{g50 / r50:.2f}x / {g99 / r99:.2f}x', 'p50 <= 1.3x, lost <= relay'),
         (f'group_node, {label}: CPU, memory', f'{g_cpu:.2f} cores, {g_mb:.0f} MB',
          f'one muscle_node at {args.rate:g} Hz: {s_cpu:.2f} cores, {s_mb:.0f} MB '

@@ -6,11 +6,14 @@ republishes each message at once on ``force`` and ``pressure_command``, and a gr
 the floor any Python ROS node on this machine sits on.
 """
 
+import signal
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
@@ -39,13 +42,23 @@ class Relay(Node):
 
 
 def main():
-    """Run the relay until interrupted."""
-    rclpy.init()
+    """Run the relay until SIGINT, on the executor the first argument names.
+
+    ``--events``: rclpy's EventsExecutor (the group node's), else rclpy's default one
+    (the muscle node's), so that each bench compares a node with a relay on its own
+    executor.
+    """
+    events = sys.argv[1:2] == ['--events']
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Relay()
+    executor = EventsExecutor() if events else SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = []
+    # the stop is a flag: rclpy's handler does not end an EventsExecutor's spin
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
