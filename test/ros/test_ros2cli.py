@@ -148,7 +148,9 @@ def test_the_muscle_and_its_simulation_launched_together(ros2, probe):
         forces = probe.collect(Float64, '/cli_plant/force')
         pressures = probe.collect(FluidPressure, '/cli_plant/pressure')
         commands = probe.collect(FluidPressure, '/cli_plant/pressure_command')
-        probe.wait_for(lambda: len(forces) > 10, 'the simulated muscle\'s forces')
+        # each subscription is matched on its own: wait for both streams
+        probe.wait_for(lambda: len(forces) > 10 and pressures,
+                       'the simulated muscle\'s forces and pressures')
         assert forces[-1].data == 0.0                       # at rest at 0 Pa: slack
         target = probe.connected(probe.create_publisher(
             Float64, '/cli_plant/force_target', 10), 'the muscle node subscribed')
