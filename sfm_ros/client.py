@@ -12,7 +12,8 @@
 
 Pressures on the command line are gauge [Pa]; ``pub`` and ``ramp`` send them as
 FluidPressure in the node's reference (absolute by default: gauge + ``--ambient``).
-``--namespace`` (default /muscle) selects the node. Results print as JSON lines.
+``--namespace`` (default /muscle) selects the node, ``--timeout`` (default 10 s) how long
+to wait for it and its answers. Results print as JSON lines.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ TOPIC_TYPES = {'force': Float64, 'state': MuscleState, 'pressure_command': Fluid
                'torque': Float64, 'stiffness': Float64, 'pressure': FluidPressure,
                'length': Float64, 'forces': MuscleValues, 'pressure_commands': MuscleValues,
                'torques': MuscleValues, 'stiffnesses': MuscleValues}
-#: How long to wait for the node to appear [s]: discovery can take a few seconds.
+#: How long to wait for the node to appear by default [s] (``--timeout``): discovery can
+#: take a few seconds.
 DISCOVERY_TIMEOUT = 10.0
 
 
@@ -70,16 +72,18 @@ def _print(values) -> None:
 class Client(Node):
     """A short-lived node that publishes, subscribes and calls the muscle node."""
 
-    def __init__(self, namespace: str):
+    def __init__(self, namespace: str, timeout: float = DISCOVERY_TIMEOUT):
         super().__init__('sfm_ros_client')
         self.prefix = namespace.rstrip('/') + '/'
+        self.timeout = timeout         # for the node, its services and its answers [s]
 
     def topic(self, name: str) -> str:
         """The muscle node's topic ``name`` under the namespace."""
         return self.prefix + name
 
-    def wait_for_subscribers(self, publisher, timeout=DISCOVERY_TIMEOUT) -> None:
-        """Wait until the node subscribes to ``publisher`` (or fail after ``timeout``)."""
+    def wait_for_subscribers(self, publisher) -> None:
+        """Wait until the node subscribes to ``publisher`` (or fail after the timeout)."""
+        timeout = self.timeout
         end = time.monotonic() + timeout
         while publisher.get_subscription_count() == 0:
             if time.monotonic() > end:
@@ -87,8 +91,9 @@ class Client(Node):
                                    f'{timeout} s: is the node running in this namespace?')
             rclpy.spin_once(self, timeout_sec=0.05)
 
-    def wait_for_publishers(self, subscription, timeout=DISCOVERY_TIMEOUT) -> None:
-        """Wait until the node publishes to ``subscription`` (or fail after ``timeout``)."""
+    def wait_for_publishers(self, subscription) -> None:
+        """Wait until the node publishes to ``subscription`` (or fail after the timeout)."""
+        timeout = self.timeout
         end = time.monotonic() + timeout
         while subscription.get_publisher_count() == 0:
             if time.monotonic() > end:
@@ -99,10 +104,10 @@ class Client(Node):
     def call(self, service_type, name, request):
         """Call the node's service ``name`` and return its response."""
         client = self.create_client(service_type, self.topic(name))
-        if not client.wait_for_service(timeout_sec=DISCOVERY_TIMEOUT):
+        if not client.wait_for_service(timeout_sec=self.timeout):
             raise TimeoutError(f'service {self.topic(name)} not available')
         future = client.call_async(request)
-        rclpy.spin_until_future_complete(self, future, timeout_sec=DISCOVERY_TIMEOUT)
+        rclpy.spin_until_future_complete(self, future, timeout_sec=self.timeout)
         if future.result() is None:
             raise TimeoutError(f'no response from {self.topic(name)}')
         return future.result()
@@ -146,7 +151,7 @@ def _group_publish(client: Client, args) -> None:
     """Publish a group's named pressures and lengths ``--count`` times at ``--rate``.
 
     After each pair, print the forces the node answers with for that stamp (it stamps
-    its outputs with the input's); ``null`` if none came within ``DISCOVERY_TIMEOUT``.
+    its outputs with the input's); ``null`` if none came within ``--timeout``.
     """
     pressures = client.create_publisher(MuscleValues, client.topic('pressures'), OUTPUT_QOS)
     lengths = client.create_publisher(MuscleValues, client.topic('lengths'), OUTPUT_QOS)
@@ -171,7 +176,7 @@ def _group_publish(client: Client, args) -> None:
         length_array.header.stamp = pressure_array.header.stamp = stamp
         key = (stamp.sec, stamp.nanosec)
         pace = time.monotonic() + 1.0 / args.rate
-        end = time.monotonic() + DISCOVERY_TIMEOUT
+        end = time.monotonic() + client.timeout
         while True:
             lengths.publish(length_array)
             pressures.publish(pressure_array)
@@ -186,6 +191,17 @@ def _group_publish(client: Client, args) -> None:
         while time.monotonic() < pace:
             rclpy.spin_once(client, timeout_sec=max(0.0, pace - time.monotonic()))
         _print({'forces': answers.pop(key, None)})
+
+
+def _positive_seconds(text: str) -> float:
+    """An argparse type: a finite number of seconds above 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected seconds, a finite number > 0')
+    return value
 
 
 def _named(kind: str):
@@ -207,7 +223,7 @@ def _target(client: Client, args) -> int:
     client.create_subscription(FluidPressure, client.topic('pressure_command'),
                                lambda m: commands.append(m.fluid_pressure), SENSOR_QOS)
     client.wait_for_subscribers(target_pub)
-    end = time.monotonic() + DISCOVERY_TIMEOUT
+    end = time.monotonic() + client.timeout
     while not commands and time.monotonic() < end:
         target_pub.publish(Float64(data=args.force))
         rclpy.spin_once(client, timeout_sec=0.2)
@@ -231,6 +247,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="the node's pressure_reference (default absolute)")
     parser.add_argument('--ambient', type=_quantity('pressure'), default=101325.0,
                         help='ambient pressure [Pa] for absolute readings')
+    parser.add_argument('--timeout', type=_positive_seconds, default=DISCOVERY_TIMEOUT,
+                        help='how long to wait for the node, its services and its answers '
+                        f'[s] (default {DISCOVERY_TIMEOUT:g})')
     commands = parser.add_subparsers(dest='command', required=True)
     echo = commands.add_parser('echo', help='print messages of a topic')
     echo.add_argument('topic', choices=sorted(TOPIC_TYPES))
@@ -302,7 +321,7 @@ def main(argv=None) -> int:
     """
     args = _parser().parse_args(argv)
     rclpy.init()
-    client = Client(args.namespace)
+    client = Client(args.namespace, args.timeout)
     try:
         service = _request(args)
         if service is not None:

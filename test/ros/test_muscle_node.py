@@ -286,10 +286,13 @@ def test_sfm_ros_client_talks_to_the_node(muscle_node, probe, muscle):
     assert result.returncode == 0, result.stderr
     last = json.loads(result.stdout.splitlines()[-1])
     assert last['force'] == solve_force(muscle, 3e5, 0.095).force
-    result = subprocess.run(client + ['--namespace', '/nobody', 'predict', '--pressure',
-                                      '1e5'], capture_output=True, text=True,
-                            env=environment, timeout=60)
+    result = subprocess.run(client + ['--namespace', '/nobody', '--timeout', '0.5',
+                                      'predict', '--pressure', '1e5'], capture_output=True,
+                            text=True, env=environment, timeout=60)
     assert result.returncode == 1 and 'not available' in result.stderr
+    result = subprocess.run(client + ['--timeout', '0', 'predict', '--pressure', '1e5'],
+                            capture_output=True, text=True, env=environment, timeout=60)
+    assert result.returncode == 2 and "'0': expected seconds" in result.stderr
 
 
 def test_state_is_stamped_with_the_newest_input(muscle_node, probe):
