@@ -169,11 +169,13 @@ def test_a_simulated_joint_rests_where_its_torque_balances_the_load(ros_context,
         def command():
             for publisher, gauge in zip(commands, pressures):
                 publisher.publish(FluidPressure(fluid_pressure=AMBIENT + gauge))
+        # at rest, and the flexor's chamber at its command (its own stream, read as it
+        # comes: under load it lagged the joint's by a few Pa of the fill)
         probe.wait_for(lambda: states and abs(states[-1].position[0] - balanced) < 1e-6
-                       and abs(states[-1].velocity[0]) < 1e-4, 'the joint at rest',
-                       again=command, timeout=30.0)
+                       and abs(states[-1].velocity[0]) < 1e-4 and flexor
+                       and abs(flexor[-1].fluid_pressure - AMBIENT - 2e5) < 1.0,
+                       'the joint at rest, the flexor at 2 bar', again=command, timeout=30.0)
         assert states[-1].name == ['elbow']
-        assert abs(flexor[-1].fluid_pressure - AMBIENT - 2e5) < 1.0      # settling in
         assert all(math.isfinite(s.position[0]) for s in states)
     finally:
         code, output = node.stop()
