@@ -5,13 +5,14 @@
 Starts, each as its own process (own ROS domain, localhost discovery): the group node
 serving ``--muscles`` prototype muscles (a generated parameter file), bench/relay_node.py
 on the group node's executor (it republishes the same MuscleValues array and does
-nothing else), and one muscle_node. For each it publishes at ``--rate`` for
-``--seconds``, after a 3 s warm-up that is not counted: all the muscles' pressures in
-one MuscleValues message (the lengths sent once before), or for the muscle node one
-FluidPressure; and measures, from publishing to receiving the answer (matched by the
-stamp the output copies), p50 and p99 latency, the messages lost, the node's CPU (its
-user + system time over the stream's wall time, in cores) and its memory (resident set
-at the end).
+nothing else), and one muscle_node. It publishes at ``--rate`` to each, after a 3 s
+warm-up that is not counted: all the muscles' pressures in one MuscleValues message (the
+lengths sent once before), or for the muscle node one FluidPressure. The group node and
+the relay take ``--seconds`` in ``--rounds`` turns, so that the machine's stalls fall on
+both alike; the muscle node ``--seconds`` at once. For each: from publishing to
+receiving the answer (matched by the stamp the output copies, or by the force's value),
+p50 and p99 latency, the messages lost, the node's CPU (its user + system time over the
+streams' wall time, in cores) and its memory (resident set at the end).
 """
 
 import argparse
@@ -94,8 +95,12 @@ class Driver(Node):
             rclpy.spin_once(self, timeout_sec=0.05)
 
     def stream(self, pid, publisher, make, count, rate):
-        """Publish ``make(i, stamp)`` ``count`` times: (latencies, cpu cores, MB)."""
-        self.sent, self.arrived = {}, {}
+        """Publish ``make(i)`` for i < ``count`` at ``rate``, then drain the answers 1 s.
+
+        Returns ``(sent, cpu, wall)``: each message's send time by i, the node's CPU
+        seconds over the stream and the stream's wall time [s].
+        """
+        sent = {}
         period = 1.0 / rate
         cpu = cpu_seconds(pid)
         begin = time.perf_counter()
@@ -103,21 +108,14 @@ class Driver(Node):
             due = begin + index * period
             while time.perf_counter() < due:
                 rclpy.spin_once(self, timeout_sec=max(0.0, due - time.perf_counter()))
-            self.sent[index] = time.perf_counter()
+            sent[index] = time.perf_counter()
             publisher.publish(make(index))
         wall = time.perf_counter() - begin
-        cores = (cpu_seconds(pid) - cpu) / wall
+        cpu = cpu_seconds(pid) - cpu
         drain = time.perf_counter() + 1.0
         while time.perf_counter() < drain:
             rclpy.spin_once(self, timeout_sec=0.01)
-        latencies = [self.arrived[i] - self.sent[i] for i in self.arrived if i in self.sent]
-        return latencies, cores, resident_mb(pid)
-
-    def on_answer(self, stamp):
-        """Note the arrival of the answer to the message of ``stamp``."""
-        index = stamp.sec * 1000000 + stamp.nanosec // 1000
-        if index not in self.arrived:
-            self.arrived[index] = time.perf_counter()
+        return sent, cpu, wall
 
 
 def stamped(message, index):
@@ -134,46 +132,92 @@ def percentiles(latencies):
             ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))] * 1e3)
 
 
-def run_group(name, command, file, muscles, count, rate):
-    """Stream the group's pressures through a group node or the relay."""
-    namespace = f'/bench_{name}'
-    args = ['--params-file', str(file)] if file else []
-    process = subprocess.Popen([sys.executable, *command, '--ros-args', *args, '-r',
-                                f'__ns:={namespace}'], start_new_session=True,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    driver = Driver()
-    try:
-        names = [f'm{i}' for i in range(muscles)]
-        pressures = driver.create_publisher(MuscleValues, f'{namespace}/pressures', OUTPUT_QOS)
+class GroupStream:
+    """A group node (or the relay) as its own process, and the driver's ends of its topics.
+
+    Its muscles' lengths are sent once, then a warm-up stream that is not counted.
+    """
+
+    def __init__(self, driver, name, command, file, muscles, rate):
+        namespace = f'/bench_{name}'
+        args = ['--params-file', str(file)] if file else []
+        self.process = subprocess.Popen(
+            [sys.executable, *command, '--ros-args', *args, '-r', f'__ns:={namespace}'],
+            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.driver, self.rate, self.arrived = driver, rate, {}
+        self.names = [f'm{i}' for i in range(muscles)]
+        self.pressures = driver.create_publisher(MuscleValues, f'{namespace}/pressures',
+                                                 OUTPUT_QOS)
         lengths = driver.create_publisher(MuscleValues, f'{namespace}/lengths', OUTPUT_QOS)
-        answers = driver.create_subscription(
-            MuscleValues, f'{namespace}/forces',
-            lambda m: driver.on_answer(m.header.stamp), SENSOR_QOS)
-        driver.wait_match(pressures, answers)
+        answers = driver.create_subscription(MuscleValues, f'{namespace}/forces',
+                                             self._on_answer, SENSOR_QOS)
+        driver.wait_match(self.pressures, answers)
         for _ in range(20):
-            lengths.publish(MuscleValues(name=names, value=[LENGTH] * muscles))
+            lengths.publish(MuscleValues(name=self.names, value=[LENGTH] * muscles))
             rclpy.spin_once(driver, timeout_sec=0.02)
         # each message new pressures (2-2.5 bar, a step of 1 Pa a message), so that no
         # solve repeats the last one's inputs
-        absolute = [2e5 + 1e3 * (i % 50) + AMBIENT for i in range(muscles)]
+        self.absolute = [2e5 + 1e3 * (i % 50) + AMBIENT for i in range(muscles)]
+        self.measure(10 ** 9, WARM_UP)        # its stamps lie past every measured one
 
-        def make(index):
-            step = float(index % 10000)
-            return stamped(MuscleValues(name=names, value=[p + step for p in absolute]),
-                           index + 1)
-        # warm-up, not counted: its stamps lie past the measured ones
-        driver.stream(process.pid, pressures, lambda i: make(i + 2 * count), WARM_UP, rate)
-        latencies, cores, memory = driver.stream(process.pid, pressures, make, count, rate)
-        # an answer per message: keys are index + 1
-        lost = count - sum(1 for i in range(1, count + 1) if i in driver.arrived)
-        driver.sent = {i + 1: t for i, t in driver.sent.items()}
-        latencies = [driver.arrived[i] - driver.sent[i] for i in driver.arrived
-                     if i in driver.sent]
-        return percentiles(latencies), lost, cores, memory
+    def _on_answer(self, message):
+        stamp = message.header.stamp
+        key = stamp.sec * 1000000 + stamp.nanosec // 1000
+        if key not in self.arrived:
+            self.arrived[key] = time.perf_counter()
+
+    def _message(self, key):
+        step = float(key % 10000)
+        return stamped(MuscleValues(name=self.names, value=[p + step for p in self.absolute]),
+                       key)
+
+    def measure(self, first, count):
+        """Stream messages keyed first + 1 ... first + count: (latencies, lost, cpu, wall)."""
+        sent, cpu, wall = self.driver.stream(
+            self.process.pid, self.pressures, lambda i: self._message(first + 1 + i), count,
+            self.rate)
+        arrived = self.arrived
+        latencies = [arrived[first + 1 + i] - t for i, t in sent.items()
+                     if first + 1 + i in arrived]
+        return latencies, count - len(latencies), cpu, wall
+
+    def close(self):
+        """Stop the process; its memory [MB] just before."""
+        memory = resident_mb(self.process.pid)
+        os.killpg(self.process.pid, signal.SIGINT)
+        self.process.wait(timeout=20)
+        return memory
+
+
+def run_groups(file, muscles, count, rate, rounds):
+    """The group node and the relay, in turns: ``rounds`` streams of each, pooled.
+
+    In turns, so that the machine's stalls (a virtual machine's: they drop a burst of
+    messages, whichever node runs) fall on both alike. Each: ``((p50, p99), lost,
+    cores, MB)``.
+    """
+    driver = Driver()
+    streams = {}
+    try:
+        streams['group'] = GroupStream(
+            driver, 'group', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'group_node')],
+            file, muscles, rate)
+        streams['relay'] = GroupStream(
+            driver, 'relay', [str(ROOT / 'bench' / 'relay_node.py'), '--events'], None,
+            muscles, rate)
+        pooled = {name: ([], 0, 0.0, 0.0) for name in streams}
+        share = count // rounds
+        for turn in range(rounds):
+            for name, stream in streams.items():
+                latencies, lost, cpu, wall = stream.measure(turn * share, share)
+                all_latencies, all_lost, all_cpu, all_wall = pooled[name]
+                pooled[name] = (all_latencies + latencies, all_lost + lost, all_cpu + cpu,
+                                all_wall + wall)
     finally:
+        memory = {name: stream.close() for name, stream in streams.items()}
         driver.destroy_node()
-        os.killpg(process.pid, signal.SIGINT)
-        process.wait(timeout=20)
+    return {name: (percentiles(latencies), lost, cpu / wall, memory[name])
+            for name, (latencies, lost, cpu, wall) in pooled.items()}
 
 
 def run_muscle(count, rate):
@@ -208,11 +252,11 @@ def run_muscle(count, rate):
         driver.stream(process.pid, pressure,
                       lambda k: FluidPressure(fluid_pressure=1e5 + k + AMBIENT), WARM_UP, rate)
         arrived.clear()
-        latencies, cores, memory = driver.stream(
+        sent, cpu, wall = driver.stream(
             process.pid, pressure, lambda k: FluidPressure(fluid_pressure=gauges[k] + AMBIENT),
             count, rate)
-        latencies = [arrived[k] - driver.sent[k] for k in arrived]
-        return percentiles(latencies), count - len(arrived), cores, memory
+        latencies = [arrived[k] - sent[k] for k in arrived]
+        return percentiles(latencies), count - len(arrived), cpu / wall, resident_mb(process.pid)
     finally:
         driver.destroy_node()
         os.killpg(process.pid, signal.SIGINT)
@@ -225,15 +269,15 @@ def main():
     parser.add_argument('--seconds', type=float, default=60.0)
     parser.add_argument('--muscles', type=int, default=64)
     parser.add_argument('--rate', type=float, default=1000.0)
+    parser.add_argument('--rounds', type=int, default=6,
+                        help='turns of the group node and the relay (default 6)')
     args = parser.parse_args()
     count = int(args.seconds * args.rate)
     rclpy.init()
     with tempfile.TemporaryDirectory() as folder:
         file = group_file(args.muscles, Path(folder))
-        group = run_group('group', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' /
-                                        'group_node')], file, args.muscles, count, args.rate)
-    relay = run_group('relay', [str(ROOT / 'bench' / 'relay_node.py'), '--events'], None,
-                      args.muscles, count, args.rate)
+        streams = run_groups(file, args.muscles, count, args.rate, max(args.rounds, 1))
+    group, relay = streams['group'], streams['relay']
     single = run_muscle(count, args.rate)
     rclpy.shutdown()
     for name, ((p50, p99), lost, cores, memory) in (('group_node', group), ('relay', relay),
@@ -243,7 +287,8 @@ def main():
     (g50, g99), g_lost, g_cpu, g_mb = group
     (r50, r99), r_lost, r_cpu, r_mb = relay
     (s50, s99), s_lost, s_cpu, s_mb = single
-    label = f'{args.muscles} muscles at {args.rate:g} Hz, {args.seconds:g} s'
+    label = (f'{args.muscles} muscles at {args.rate:g} Hz, {args.seconds:g} s in '
+             f'{args.rounds} turns with the relay')
     report.record('bench_group', [
         (f'group_node, {label}: pressures -> forces p50 / p99',
          f'{g50:.3f} / {g99:.3f} ms, lost {g_lost}',
