@@ -83,22 +83,20 @@ class Client(Node):
 
     def wait_for_subscribers(self, publisher) -> None:
         """Wait until the node subscribes to ``publisher`` (or fail after the timeout)."""
-        timeout = self.timeout
-        end = time.monotonic() + timeout
-        while publisher.get_subscription_count() == 0:
-            if time.monotonic() > end:
-                raise TimeoutError(f'no subscriber on {publisher.topic_name} after '
-                                   f'{timeout} s: is the node running in this namespace?')
-            rclpy.spin_once(self, timeout_sec=0.05)
+        self._wait_for_match(publisher.get_subscription_count, publisher.topic_name,
+                             'subscriber')
 
     def wait_for_publishers(self, subscription) -> None:
         """Wait until the node publishes to ``subscription`` (or fail after the timeout)."""
-        timeout = self.timeout
-        end = time.monotonic() + timeout
-        while subscription.get_publisher_count() == 0:
+        self._wait_for_match(subscription.get_publisher_count, subscription.topic_name,
+                             'publisher')
+
+    def _wait_for_match(self, count, topic: str, what: str) -> None:
+        end = time.monotonic() + self.timeout
+        while count() == 0:
             if time.monotonic() > end:
-                raise TimeoutError(f'no publisher on {subscription.topic_name} after '
-                                   f'{timeout} s: is the node running in this namespace?')
+                raise TimeoutError(f'no {what} on {topic} after {self.timeout} s: is the '
+                                   'node running in this namespace?')
             rclpy.spin_once(self, timeout_sec=0.05)
 
     def call(self, service_type, name, request):

@@ -37,7 +37,7 @@ from sfm_core.group import GROUP_FILE, JOINT_MEMBERS, group_from_flat, group_inv
 from sfm_core.joint import JOINT_SPECS, joint_forward, joint_inverse
 from sfm_core.parameter_file import GROUP_NODE_SETTINGS, check_settings
 from sfm_core.params import PARAMETER_SPECS
-from sfm_core.results import Status, input_error
+from sfm_core.results import Status
 from sfm_muscle.msg import JointTargets, MuscleValues
 
 from . import conversions
@@ -208,17 +208,18 @@ class GroupNode(ModelNode):
             # the stream's case, every entry valid (a NaN or an inf makes the sum so)
             self._store(indices, gauges, self._pressure, self._pressure_time, arrival)
             updated = indices
-        else:
-            pressure, times, updated = self._pressure, self._pressure_time, []
-            for index, reading, gauge in zip(indices, readings, gauges):
-                if 0.0 <= gauge < math.inf:            # (NaN fails too)
-                    pressure[index], times[index] = gauge, arrival
-                    updated.append(index)
-                else:
-                    self._why[index] = conversions.gauge_pressure(
-                        reading, self._settings['pressure_reference'],
-                        self._settings['ambient_pressure']).error
-                    pressure[index] = math.nan
+        else:                                      # each entry judged as the nodes judge
+            reference = self._settings['pressure_reference']
+            ambient = self._settings['ambient_pressure']
+            updated = []
+            for index, value in zip(indices, readings):
+                reading = conversions.gauge_pressure(value, reference, ambient)
+                if reading.error:
+                    self._why[index] = reading.error
+                    self._pressure[index] = math.nan
+                    continue
+                self._pressure[index], self._pressure_time[index] = reading.value, arrival
+                updated.append(index)
         self._update(updated, self.stamp_or(message.header.stamp, arrival))
 
     def _on_lengths(self, message: MuscleValues) -> None:
@@ -228,15 +229,16 @@ class GroupNode(ModelNode):
         if total < math.inf and min(readings, default=1.0) > 0.0:   # (NaN fails both)
             self._store(indices, readings, self._length, self._length_time, arrival)
             updated = indices
-        else:
-            length, times, updated = self._length, self._length_time, []
+        else:                                      # each entry judged as the nodes judge
+            updated = []
             for index, value in zip(indices, readings):
-                if 0.0 < value < math.inf:
-                    length[index], times[index] = value, arrival
-                    updated.append(index)
-                else:
-                    self._why[index] = input_error('length', value)
-                    length[index] = math.nan
+                reading = conversions.measured_length(value)
+                if reading.error:
+                    self._why[index] = reading.error
+                    self._length[index] = math.nan
+                    continue
+                self._length[index], self._length_time[index] = value, arrival
+                updated.append(index)
         self._update(updated, self.stamp_or(message.header.stamp, arrival))
 
     def _store(self, indices, values, into, times, arrival) -> None:
