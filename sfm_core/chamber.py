@@ -29,10 +29,13 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .equilibrium import curve_point, shape_functions, state, SMALL_ANGLE
+from .equilibrium import curve_point, state, volume_sensitivities
+from .kernel import chamber_kernel
 from .params import MuscleParameters
 from .results import Equilibrium, Status
-from .solve import solve_force, stiffness
+from .solve import solve_force
+
+_STATUSES = tuple(Status)
 
 #: The specific gas constant of dry air [J/(kg K)].
 AIR_GAS_CONSTANT = 287.058
@@ -63,51 +66,18 @@ def volume_slopes(params: MuscleParameters, record: Equilibrium) -> VolumeSlopes
     """dV/dp and dV/dl at a scalar equilibrium, exactly, by the implicit function theorem.
 
     On the bulged branch V = pi l (r0^2 + l (r0 d / 2 + l h / 4)) in the wall's angle
-    phi and l (:func:`sfm_core.equilibrium.state`), and the equilibrium curve fixes phi:
-    dphi/dp = 1 / (dp/dphi), dphi/dl = -(dp/dl) / (dp/dphi). NaN where the record holds
-    no equilibrium.
+    phi and l (:func:`sfm_core.equilibrium.state`), and the equilibrium curve fixes phi
+    (:func:`sfm_core.equilibrium.volume_sensitivities`). NaN where the record holds no
+    equilibrium.
     """
-    c = params.constants
-    phi, length, pressure = float(record.phi), float(record.length), float(record.pressure)
-    r0 = c.end_cap_radius
+    phi = float(record.phi)
     if not record.status.has_equilibrium or not math.isfinite(phi):
         return VolumeSlopes(math.nan, math.nan)
-    if phi == 0.0:
-        return VolumeSlopes(0.0, math.pi * r0 * r0)      # the straight tube's cylinder
-    a, d, _, _, d_slope, sin_phi, cos_phi = shape_functions(phi)
-    h = _h(phi, d_slope)
-    h_slope = 0.5 * _d_curvature(phi, d, d_slope, sin_phi, cos_phi)
-    volume_per_length = math.pi * (r0 * r0 + length * r0 * d + 0.75 * length ** 2 * h)
-    volume_per_phi = math.pi * length ** 2 * (0.5 * r0 * d_slope + 0.25 * length * h_slope)
-    # the curve's pressure in phi and l, as sfm_core.equilibrium.force_sensitivities
-    point = curve_point(c, length, phi, False)
-    pushed = 0.25 * length * d + r0
-    pressure_per_length = (c.quarter_membrane * a + c.fibre_sum * sin_phi / length ** 2
-                           - pressure * 0.25 * d) / pushed
-    phi_per_pressure = 1.0 / point.pressure_slope
-    return VolumeSlopes(volume_per_phi * phi_per_pressure,
-                        volume_per_length - volume_per_phi * pressure_per_length
-                        * phi_per_pressure)
-
-
-def _h(phi: float, d_slope: float) -> float:
-    """The volume's h = (d' - 2/3) / 2 (its own series at small phi, as in state)."""
-    if phi < SMALL_ANGLE:
-        x = phi * phi
-        return x * (2 / 15 + x * (2 / 63 + x * (4 / 675 + x * (2 / 2079 + x * (
-            2764 / 19348875 + x * 4 / 200475)))))
-    return 0.5 * d_slope - 1.0 / 3.0
-
-
-def _d_curvature(phi: float, d: float, d_slope: float, sin_phi: float,
-                 cos_phi: float) -> float:
-    """The curvature d'' = 2 (d - sin phi cos phi d') / sin^2 phi (a series at small phi)."""
-    if phi < SMALL_ANGLE:
-        x = phi * phi
-        # the derivative of d' = 2/3 + 4/15 x + 4/63 x^2 + ... term by term
-        return phi * (8 / 15 + x * (16 / 63 + x * (48 / 675 + x * (32 / 2079 + x * (
-            55280 / 19348875 + x * 96 / 200475)))))
-    return 2.0 * (d - sin_phi * cos_phi * d_slope) / (sin_phi * sin_phi)
+    if phi == 0.0:                 # the straight tube's cylinder
+        r0 = params.end_cap_radius
+        return VolumeSlopes(0.0, math.pi * r0 * r0)
+    return VolumeSlopes(*volume_sensitivities(params.constants, float(record.pressure),
+                                              float(record.length), phi))
 
 
 def air_mass(params: MuscleParameters, pressure: float, length: float,
@@ -178,32 +148,21 @@ class MusclePoint(NamedTuple):
 def muscle_point(params: MuscleParameters, pressure: float, length: float) -> MusclePoint:
     """The muscle's pull, volume and their slopes at ``pressure`` [Pa] and ``length`` [m].
 
-    On the model where it holds an equilibrium; on the slack bridge (the module's
-    docstring) where the muscle is slack. NaN values where the state is beyond the
-    model (NO_EQUILIBRIUM, FIBRE_LIMIT past the fibres' reach, invalid input): the
-    status says which.
+    On the model where it holds an equilibrium (:func:`sfm_core.kernel.chamber_kernel`);
+    on the slack bridge (the module's docstring) where the muscle is slack. NaN values
+    where the state is beyond the model (NO_EQUILIBRIUM, FIBRE_LIMIT past the fibres'
+    reach, invalid input): the status says which.
     """
-    record = solve_force(params, pressure, length)
-    code = record.status
-    if code is Status.SLACK and length < params.initial_length:
+    pressure, length = float(pressure), float(length)
+    values = chamber_kernel(params.constants, pressure, length)
+    status = _STATUSES[values[0]]
+    if status is Status.SLACK and values[4] != values[4]:       # NaN: shorter than l0
         volume, per_pressure = _slack_volume(params, pressure, length)
         h = 1e-7 * length
         per_length = (_slack_volume(params, pressure, length + h)[0]
                       - _slack_volume(params, pressure, length - h)[0]) / (2.0 * h)
-        return MusclePoint(0.0, 0.0, 0.0, volume, per_pressure, per_length, code)
-    if code is Status.SLACK:     # at l0 exactly, below p*: the tube on its caps
-        return MusclePoint(0.0, 0.0, 0.0, math.pi * params.end_cap_radius ** 2 * length,
-                           0.0, math.pi * params.end_cap_radius ** 2, code)
-    slopes = volume_slopes(params, record)
-    if code.pulls:
-        slope = stiffness(params, record)
-        return MusclePoint(float(record.force), float(slope.force_per_length),
-                           float(slope.force_per_pressure), float(record.volume),
-                           slopes.per_pressure, slopes.per_length, code)
-    if code.pull_known:
-        return MusclePoint(0.0, 0.0, 0.0, float(record.volume), slopes.per_pressure,
-                           slopes.per_length, code)
-    return MusclePoint(*(math.nan,) * 6, code)
+        return MusclePoint(0.0, 0.0, 0.0, volume, per_pressure, per_length, status)
+    return tuple.__new__(MusclePoint, values[1:] + (status,))
 
 
 def taut_angle(params: MuscleParameters, length: float) -> float:

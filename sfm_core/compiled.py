@@ -35,7 +35,8 @@ logger = logging.getLogger(__name__)
 #: Inlined where they are called (numba's IR inlining): a batch solve runs ~20 % faster.
 _INLINED = {'_named', '_halley', '_converged', 'fibre_strain', 'shape_functions',
             'curve_point', 'curve_terms', '_model_step', 'state', 'state_terms', '_record',
-            '_precheck', 'slack_angle', '_taut_status', '_pull'}
+            '_precheck', 'slack_angle', '_taut_status', '_pull', 'volume_shape',
+            '_pressure_per_length'}
 
 
 def plain_copies(prefix: str) -> dict:

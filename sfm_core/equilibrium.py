@@ -180,15 +180,30 @@ def state_terms(c: ModelConstants, pressure: float, length: float, phi: float
     # r0 + R (1 - cos phi) = r0 + (l / 2) tan(phi / 2), without the cancellation
     max_radius = r0 + 0.5 * length * sin_phi / (1.0 + cos_phi)
     force = count * tension - pressure * math.pi * max_radius * max_radius
-    if phi < SMALL_ANGLE:         # d' - 2/3 cancels at small phi: h's own series
-        x = phi * phi
-        h = x * (2 / 15 + x * (2 / 63 + x * (4 / 675 + x * (2 / 2079 + x * (
-            2764 / 19348875 + x * 4 / 200475)))))
-    else:
-        h = 0.5 * d_slope - 1.0 / 3.0
+    h = volume_shape(phi, d_slope)
     volume = math.pi * length * (r0 * r0 + length * (0.5 * r0 * d + 0.25 * length * h))
     return (0.5 * length / sin_phi, length * (1.0 + b_minus_1), tension, force, max_radius,
             (max_radius - ri) / ri, strain, volume)
+
+
+def volume_shape(phi: float, d_slope: float) -> float:
+    """The volume's shape function h = (d' - 2/3) / 2 (see :func:`state`)."""
+    if phi < SMALL_ANGLE:         # d' - 2/3 cancels at small phi: h's own series
+        x = phi * phi
+        return x * (2 / 15 + x * (2 / 63 + x * (4 / 675 + x * (2 / 2079 + x * (
+            2764 / 19348875 + x * 4 / 200475)))))
+    return 0.5 * d_slope - 1.0 / 3.0
+
+
+def _d_curvature(phi: float, d: float, d_slope: float, sin_phi: float,
+                 cos_phi: float) -> float:
+    """The curvature d'' = 2 (d - sin phi cos phi d') / sin^2 phi (a series at small phi)."""
+    if phi < SMALL_ANGLE:
+        x = phi * phi
+        # the derivative of d' = 2/3 + 4/15 x + 4/63 x^2 + ... term by term
+        return phi * (8 / 15 + x * (16 / 63 + x * (48 / 675 + x * (32 / 2079 + x * (
+            55280 / 19348875 + x * 96 / 200475)))))
+    return 2.0 * (d - sin_phi * cos_phi * d_slope) / (sin_phi * sin_phi)
 
 
 def state(c: ModelConstants, pressure: float, length: float, phi: float) -> State:
@@ -238,11 +253,7 @@ def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: 
     a, d, b_minus_1, _, _, sin_phi, cos_phi = shape_functions(phi)
     point = curve_point(c, length, phi, False) if point is None else point
     quarter_length = 0.25 * length
-    # dM/dl and dP/dl at constant phi, from M = (l k / 4) a + K_r b + S Ef Af (phi / l0
-    # - sin phi / l) and P = (l / 4) d + r0
-    pushed = quarter_length * d + c.end_cap_radius
-    pressure_per_length = (c.quarter_membrane * a + c.fibre_sum * sin_phi / length ** 2
-                           - point.pressure * 0.25 * d) / pushed
+    pressure_per_length = _pressure_per_length(c, point.pressure, length, a, d, sin_phi)
     phi_per_pressure = 1.0 / point.pressure_slope
     phi_per_length = -pressure_per_length * phi_per_pressure
     tan_half = sin_phi / (1.0 + cos_phi)
@@ -257,6 +268,37 @@ def force_sensitivities(c: ModelConstants, pressure: float, length: float, phi: 
                           - math.pi * max_radius * max_radius
                           - push * radius_per_phi * phi_per_pressure)
     return force_per_length, force_per_pressure
+
+
+def _pressure_per_length(c: ModelConstants, pressure: float, length: float, a: float,
+                         d: float, sin_phi: float) -> float:
+    """dp/dl [Pa/m] along the curve at constant phi: (dM/dl - p dP/dl) / P.
+
+    From M = (l k / 4) a + K_r b + S Ef Af (phi / l0 - sin phi / l) and P = (l / 4) d + r0.
+    """
+    pushed = 0.25 * length * d + c.end_cap_radius
+    return (c.quarter_membrane * a + c.fibre_sum * sin_phi / (length * length)
+            - pressure * 0.25 * d) / pushed
+
+
+def volume_sensitivities(c: ModelConstants, pressure: float, length: float,
+                         phi: float) -> tuple[float, float]:
+    """``(dV/dp [m^3/Pa], dV/dl [m^2])`` at an equilibrium angle 0 < phi <= pi / 2.
+
+    The volume of :func:`state` in phi and l, and the curve fixing phi (the implicit
+    function theorem, as :func:`force_sensitivities`): dV/dp = V_phi / (dp/dphi),
+    dV/dl = V_l - V_phi (dp/dl) / (dp/dphi).
+    """
+    a, d, _, _, d_slope, sin_phi, cos_phi = shape_functions(phi)
+    r0 = c.end_cap_radius
+    h = volume_shape(phi, d_slope)
+    h_slope = 0.5 * _d_curvature(phi, d, d_slope, sin_phi, cos_phi)
+    volume_per_length = math.pi * (r0 * r0 + length * r0 * d + 0.75 * length * length * h)
+    volume_per_phi = math.pi * length * length * (0.5 * r0 * d_slope + 0.25 * length * h_slope)
+    phi_per_pressure = 1.0 / curve_terms(c, length, phi)[1]
+    return (volume_per_phi * phi_per_pressure,
+            volume_per_length - volume_per_phi * phi_per_pressure
+            * _pressure_per_length(c, pressure, length, a, d, sin_phi))
 
 
 def paper_terms(params: MuscleParameters, pressure, length, force, fibre_tension,

@@ -398,19 +398,24 @@ class Plant:
             For a command that is not finite, or a number of them that is not the
             chambers'.
         """
+        chambers = len(self.muscles)
         if isinstance(commands, (int, float)):
-            values = (float(commands),) * self.chambers
+            values = (float(commands),) * chambers
         else:
             values = tuple(float(v) for v in np.ravel(commands))
             if len(values) == 1:
-                values *= self.chambers
-            elif len(values) != self.chambers:
-                raise ValueError(f'commands: expected {self.chambers}, got {len(values)}')
+                values *= chambers
+            elif len(values) != chambers:
+                raise ValueError(f'commands: expected {chambers}, got {len(values)}')
         low, high = self._command_range
+        if chambers == 1 and low <= values[0] <= high:
+            return values                  # the plain case, at every stage of a step
+        held = []
         for index, value in enumerate(values):
             if not math.isfinite(value):
                 raise ValueError(f'command {index} = {value!r}: expected a finite number')
-        return tuple(min(max(v, low), high) for v in values)
+            held.append(low if value < low else high if value > high else value)
+        return tuple(held)
 
     def rates(self, y: np.ndarray, commands) -> Rates:
         """dy/dt at the state ``y`` under ``commands`` (valve commands u or set-points [Pa]).
@@ -421,22 +426,28 @@ class Plant:
             Where a muscle's state is beyond the model (the status says why).
         """
         commands = self.held(commands)
-        pressure, regulated, x_index, v_index, drawn = self._layout
-        values = y.tolist()
+        values = y.tolist() if isinstance(y, np.ndarray) else [float(v) for v in y]
+        dy, points, lengths, flows = self._rates(values, commands)
+        return Rates(np.array(dy), points, lengths, flows, commands)
+
+    def _rates(self, values: list, commands: tuple) -> tuple[list, tuple, tuple, tuple]:
+        """:meth:`rates` on a plain list of the state, with its commands held."""
+        _, regulated, x_index, v_index, drawn = self._layout
         position, velocity = values[x_index], values[v_index]
         lengths, slopes = self.lengths(position)
         ambient, temperature, n = self.ambient, self.temperature, self.exponent
         gas = AIR_GAS_CONSTANT * temperature
         valve = self.valve
+        is_regulator = regulated.start != regulated.stop
         dy = [0.0] * len(values)
-        points, flows, pulls = [], [], []
+        points, flows = [], []
         for i, (muscle, length, slope) in enumerate(zip(self.muscles, lengths, slopes)):
             p = values[i]
             point = muscle_point(muscle, p, length)
             if not math.isfinite(point.volume):
                 raise LeftModel(point.status, i)
             absolute = p + ambient
-            if self.regulated:
+            if is_regulator:
                 output = values[regulated.start + i]
                 flow = mass_flow(valve.conductance, output + ambient, absolute, temperature)
                 dy[regulated.start + i] = (commands[i] - output) / valve.time_constant
@@ -449,18 +460,18 @@ class Plant:
             dy[drawn.start + i] = drawing
             points.append(point)
             flows.append(flow)
-            pulls.append(point.pull)
         load = self.load
         if isinstance(load, HangingMass):
             dy[x_index] = velocity
-            dy[v_index] = GRAVITY - (pulls[0] + load.damping * velocity + load.spring_stiffness
+            dy[v_index] = GRAVITY - (points[0].pull + load.damping * velocity
+                                     + load.spring_stiffness
                                      * (position - load.spring_length)) / load.mass
         elif isinstance(load, JointLoad):
             r = load.joint.pulley_radius
             dy[x_index] = velocity
-            dy[v_index] = (r * (pulls[0] - pulls[1]) - load.damping * velocity
+            dy[v_index] = (r * (points[0].pull - points[1].pull) - load.damping * velocity
                            + load.load_torque) / load.inertia
-        return Rates(np.array(dy), tuple(points), lengths, tuple(flows), commands)
+        return dy, tuple(points), lengths, tuple(flows)
 
     def jacobian(self, y: np.ndarray, commands) -> np.ndarray:
         """d(dy/dt)/dy at ``y``: the model's own slopes, for the stiff solver.
@@ -546,14 +557,23 @@ class Plant:
 
     def advance(self, y, command, time: float, step: float) -> tuple[np.ndarray, Rates]:
         """:meth:`step`, and the :class:`Rates` at its start (what the plant does there)."""
-        at = command if callable(command) else (lambda t: command)
+        held = self.held
+        if callable(command):
+            first, middle, last = (held(command(t)) for t in (time, time + 0.5 * step,
+                                                              time + step))
+        else:
+            first = middle = last = held(command)
+        # plain lists: on a state of a few numbers numpy's calls cost more than the sums
+        y0 = y.tolist()
         half = 0.5 * step
-        start = self.rates(y, at(time))
-        k1 = start.rates
-        k2 = self.rates(y + half * k1, at(time + half)).rates
-        k3 = self.rates(y + half * k2, at(time + half)).rates
-        k4 = self.rates(y + step * k3, at(time + step)).rates
-        return y + (step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4), start
+        k1, points, lengths, flows = self._rates(y0, first)
+        k2 = self._rates([a + half * b for a, b in zip(y0, k1)], middle)[0]
+        k3 = self._rates([a + half * b for a, b in zip(y0, k2)], middle)[0]
+        k4 = self._rates([a + step * b for a, b in zip(y0, k3)], last)[0]
+        sixth = step / 6.0
+        end = [a + sixth * (b1 + 2.0 * (b2 + b3) + b4)
+               for a, b1, b2, b3, b4 in zip(y0, k1, k2, k3, k4)]
+        return np.array(end), Rates(np.array(k1), points, lengths, flows, first)
 
 
 def _flow_valve(valve: FlowValve, command: float, chamber: float, ambient: float,

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from sfm_core import Status, solve_force
-from sfm_core.chamber import (AIR_GAS_CONSTANT, ROOM_TEMPERATURE, air_mass, pressure_rate,
-                              volume_slopes)
+from sfm_core import Status, solve_force, stiffness
+from sfm_core.chamber import (AIR_GAS_CONSTANT, ROOM_TEMPERATURE, air_mass, muscle_point,
+                              pressure_rate, volume_slopes)
 from sfm_core.valves import (REFERENCE_DENSITY, REFERENCE_TEMPERATURE, conductance,
                              flow_valve_mass_flow, mass_flow)
 
@@ -50,6 +50,50 @@ def test_volume_slopes_are_the_volumes_derivatives_on_both_branches(seed, protot
                                                   abs=1e-9 * scale / h_l), record
         checked += 1
     assert checked > 30
+
+
+@pytest.mark.parametrize('seed', range(2))
+def test_a_muscle_point_is_the_solve_its_stiffness_and_its_volume_on_every_branch(
+        seed, prototype):
+    # the plant's one compiled call against the public solves it stands for
+    rng = np.random.default_rng(900 + seed)
+    cases = [(prototype, p, l) for p, l in (
+        (3e5, 0.095), (2e4, 0.101), (0.0, 0.101), (0.0, 0.1), (2e4, 0.1), (5e5, 0.1),
+        (1e5, 0.102), (math.nan, 0.095), (1e5, 0.0), (1e5, 0.2))]
+    for _ in range(300):
+        muscle = draw_muscle(rng)
+        l0 = muscle.initial_length
+        length = float(rng.choice([l0, l0 * rng.uniform(0.6, 1.0),
+                                   l0 * rng.uniform(1.0, 1.0 + 1.2 * muscle.max_fibre_strain)]))
+        cases.append((muscle, float(rng.uniform(0.0, 30.0)) * muscle.inflation_pressure,
+                      length))
+    seen = set()
+    for muscle, pressure, length in cases:
+        point = muscle_point(muscle, pressure, length)
+        record = solve_force(muscle, pressure, length)
+        assert point.status is record.status, (pressure, length)
+        seen.add((record.status, record.phi == 0.0))
+        if record.status is Status.SLACK:
+            assert (point.pull, point.pull_per_length, point.pull_per_pressure) == (0, 0, 0)
+            assert point.volume > 0.0          # the cylinder, or the slack bridge below l0
+            continue
+        if not record.status.pull_known:
+            assert all(math.isnan(v) for v in point[:6]), (pressure, length)
+            continue
+        slopes = volume_slopes(muscle, record)
+        assert (point.volume, point.volume_per_pressure, point.volume_per_length) == (
+            record.volume, slopes.per_pressure, slopes.per_length)
+        if record.status.pulls:
+            stiff = stiffness(muscle, record)
+            assert (point.pull, point.pull_per_length, point.pull_per_pressure) == (
+                record.force, stiff.force_per_length, stiff.force_per_pressure)
+        else:
+            assert (point.pull, point.pull_per_length, point.pull_per_pressure) == (0, 0, 0)
+    # the barrel, the straight tube that pulls, slack, no pull and beyond the model
+    for branch in ((Status.OK, False), (Status.OK, True), (Status.SLACK, False),
+                   (Status.NO_PULL, False), (Status.FIBRE_LIMIT, False),
+                   (Status.INVALID_INPUT, False)):
+        assert branch in seen, branch
 
 
 def iso6358(c, b, m, p1, p2, t1=REFERENCE_TEMPERATURE):
