@@ -22,8 +22,8 @@ from .parameter_file import PLANT_NODE_SETTINGS
 from .cli_output import Table, writable
 from .parameter_file import check_values, file_values
 from .params import prototype_file
-from .plant import (PLANT_FILE, FlowValve, Plant, plant_from_settings, ramp_profile,
-                    simulate, sine_profile, step_profile, table_profile)
+from .plant import (PLANT_FILE, FlowValve, Plant, initial_state, plant_from_settings,
+                    ramp_profile, simulate, sine_profile, step_profile, table_profile)
 from .results import Status
 from .units import argument_type as _quantity, parse_quantity
 from .valves import REFERENCE_DENSITY
@@ -186,11 +186,8 @@ def simulate_command(params, args):
     if args.out:
         writable('--out', args.out)
     plant, settings = _plant(args, args.params)
-    pressures = [settings['initial_pressure']] * plant.chambers
-    # a joint starts at its initial angle, at rest; a muscle where its load rests
-    initial = (plant.state(pressures, settings['initial_angle']) if plant.chambers == 2
-               else plant.at_rest(pressures))
-    args.initial_command = settings['initial_pressure'] if plant.regulated else 0.0
+    initial, commands = initial_state(plant, settings)
+    args.initial_command = commands[0]
     trace = simulate(plant, _profile(plant, args), args.duration, initial, rate=args.rate,
                      method=args.method)
     columns = trace.columns()

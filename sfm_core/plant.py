@@ -22,9 +22,9 @@ near its supply pressure responds in milliseconds. Radau is implicit and is give
 rates' Jacobian from the model's own slopes (dF/dl, dF/dp, dV/dp, dV/dl and the
 valve's flow slope), so it takes the steps the motion needs, not the ones stability
 would force. The fixed-step scheme is explicit: its step must resolve the fastest of
-these (a 1 ms step does for the prototype with valves of up to C = 4e-9 m^3/(s Pa) and
-loads of 1 kg and more on the straight tube: :meth:`Plant.step_limit` says the largest
-stable step).
+these (:meth:`Plant.step_limit` says the largest stable step: 1.7 ms for the prototype
+lifting 2 kg on its straight tube, 0.48 ms for 50 g). :class:`FixedStepper` splits each
+output interval into as many steps as keep it within that bound.
 
 Assumptions (beyond the paper's): the air's temperature is the plant's, in the chamber
 and at the valve (the polytropic law stands for the heat exchanged); a slack muscle's
@@ -555,8 +555,12 @@ class Plant:
         """
         return self.advance(y, command, time, step)[0]
 
-    def advance(self, y, command, time: float, step: float) -> tuple[np.ndarray, Rates]:
-        """:meth:`step`, and the :class:`Rates` at its start (what the plant does there)."""
+    def advance(self, y, command, time: float, step: float,
+                start: Rates | None = None) -> tuple[np.ndarray, Rates]:
+        """:meth:`step`, and the :class:`Rates` at its start (what the plant does there).
+
+        ``start``: those rates, where the caller has them already.
+        """
         held = self.held
         if callable(command):
             first, middle, last = (held(command(t)) for t in (time, time + 0.5 * step,
@@ -566,7 +570,11 @@ class Plant:
         # plain lists: on a state of a few numbers numpy's calls cost more than the sums
         y0 = y.tolist()
         half = 0.5 * step
-        k1, points, lengths, flows = self._rates(y0, first)
+        if start is None:
+            k1, points, lengths, flows = self._rates(y0, first)
+        else:
+            k1, points, lengths, flows = (start.rates.tolist(), start.points, start.lengths,
+                                          start.mass_flows)
         k2 = self._rates([a + half * b for a, b in zip(y0, k1)], middle)[0]
         k3 = self._rates([a + half * b for a, b in zip(y0, k2)], middle)[0]
         k4 = self._rates([a + step * b for a, b in zip(y0, k3)], last)[0]
@@ -586,6 +594,95 @@ def _flow_valve(valve: FlowValve, command: float, chamber: float, ambient: float
     if command < 0.0:
         return -mass_flow(c._replace(sonic=-c.sonic * command), chamber, ambient, temperature)
     return 0.0
+
+
+class TooStiff(LeftModel):
+    """The fixed-step scheme would need more steps per interval than it may take."""
+
+    def __init__(self, needed: int, interval: float, limit: float):
+        ArithmeticError.__init__(
+            self, f'the fixed-step scheme needs {needed} steps of the {interval:g} s '
+            f'interval to stay stable (its stable step is {limit:.3g} s here), more than '
+            f'{MAX_SUBSTEPS}: a stiffer load than it can follow (use Radau offline, or a '
+            'heavier load)')
+        self.status = Status.NOT_CONVERGED
+        self.chamber = -1
+
+
+#: The share of :meth:`Plant.step_limit` within which the fixed-step scheme steps.
+STABILITY_MARGIN = 0.9
+#: The most Runge-Kutta steps the fixed-step scheme takes in one output interval.
+MAX_SUBSTEPS = 100
+#: Intervals between checks of the stable step where no muscle changes its branch.
+RECHECK_INTERVALS = 20
+
+
+class FixedStepper:
+    """The fixed-step scheme over output intervals, each in as many steps as keep it stable.
+
+    An explicit step is stable only within :meth:`Plant.step_limit`, and that moves with
+    the state: a light load on the straight tube's fibres rings fast (50 g on the
+    prototype: a stable step of 0.48 ms). Each interval is split into the fewest equal
+    classical Runge-Kutta steps within ``STABILITY_MARGIN`` of the bound at its start,
+    checked again every ``RECHECK_INTERVALS`` intervals and wherever a muscle changes
+    branch (its status, or the straight tube against the barrel). ``steps`` fixes the
+    number instead.
+
+    Parameters
+    ----------
+    plant : Plant
+    interval : float [s]
+        The output interval, > 0.
+    steps : int, optional
+        Runge-Kutta steps per interval, >= 1: fixed, not checked.
+    """
+
+    def __init__(self, plant: Plant, interval: float, steps: int | None = None):
+        self.plant = plant
+        self.interval = _check('interval', interval, 's')
+        if steps is not None and not (isinstance(steps, int) and steps >= 1):
+            raise ValueError(f'steps = {steps!r}: expected a whole number >= 1')
+        self.fixed = steps
+        self.steps = steps or 1
+        self._branches = None
+        self._since = 0
+
+    def advance(self, y: np.ndarray, command, time: float) -> tuple[np.ndarray, Rates]:
+        """The state one interval after ``time`` [s], and the :class:`Rates` at its start.
+
+        Raises
+        ------
+        LeftModel
+            Where a stage's state is beyond the model; :class:`TooStiff` where a stable
+            interval would take more than ``MAX_SUBSTEPS`` steps.
+        """
+        plant = self.plant
+        start = plant.rates(y, command(time) if callable(command) else command)
+        if self.fixed is None:
+            branches = tuple((p.status, p.volume_per_pressure == 0.0) for p in start.points)
+            if branches != self._branches or self._since >= RECHECK_INTERVALS:
+                self.steps = self.stable_steps(y, start.commands)
+                self._branches, self._since = branches, 0
+            self._since += 1
+        step = self.interval / self.steps
+        y, _ = plant.advance(y, command, time, step, start)
+        for sub in range(1, self.steps):
+            y = plant.step(y, command, time + sub * step, step)
+        return y, start
+
+    def stable_steps(self, y: np.ndarray, commands) -> int:
+        """The fewest equal steps of an interval from ``y`` within the stable bound.
+
+        Raises
+        ------
+        TooStiff
+            Where that is more than ``MAX_SUBSTEPS``.
+        """
+        limit = self.plant.step_limit(y, commands)
+        needed = max(1, math.ceil(self.interval / (STABILITY_MARGIN * limit)))
+        if needed > MAX_SUBSTEPS:
+            raise TooStiff(needed, self.interval, limit)
+        return needed
 
 
 # -- what a run gives ----------------------------------------------------------------
@@ -760,8 +857,9 @@ def simulate(plant: Plant, command: Profile | Callable, duration: float,
     method : {'Radau', 'BDF', 'fixed'}
         scipy's stiff solvers, or the fixed-step Runge-Kutta scheme.
     step : float [s], optional
-        The fixed step (the output interval by default); the output interval must be a
-        whole number of steps.
+        The fixed scheme's step; the output interval must be a whole number of steps.
+        By default as many steps to an interval as keep the scheme stable
+        (:class:`FixedStepper`).
     rtol : float
         The stiff solver's relative tolerance.
 
@@ -797,20 +895,18 @@ def simulate(plant: Plant, command: Profile | Callable, duration: float,
 
 def _fixed(plant, profile, y0, times, rate, step):
     interval = 1.0 / rate
-    step = interval if step is None else _check('step', step, 's')
-    substeps = round(interval / step)
-    if substeps < 1 or abs(substeps * step - interval) > 1e-9 * interval:
-        raise ValueError(f'step = {step!r} s: expected the output interval {interval:g} s '
-                         'divided by a whole number')
-    step = interval / substeps
+    steps = None
+    if step is not None:
+        steps = round(interval / _check('step', step, 's'))
+        if steps < 1 or abs(steps * step - interval) > 1e-9 * interval:
+            raise ValueError(f'step = {step!r} s: expected the output interval '
+                             f'{interval:g} s divided by a whole number')
+    stepper = FixedStepper(plant, interval, steps)
     states, known = [y0], []
     y = y0
     for index in range(1, len(times)):
-        t = float(times[index - 1])
         try:
-            y, start = plant.advance(y, profile, t, step)
-            for sub in range(1, substeps):
-                y = plant.step(y, profile, t + sub * step, step)
+            y, start = stepper.advance(y, profile, float(times[index - 1]))
         except LeftModel as error:
             return _trace(plant, times[:index], states, profile, error.status, str(error),
                           known)
@@ -875,6 +971,17 @@ def _scales(plant, y0):
 
 # -- the plant's parameters ------------------------------------------------------------
 
+def _settings(values) -> dict:
+    """``values`` over the plant node's defaults; ValueError naming an unknown one."""
+    settings = {setting.name: setting.default for setting in PLANT_NODE_SETTINGS}
+    unknown = set(values) - set(settings)
+    if unknown:
+        raise ValueError(f'unknown plant settings {sorted(unknown)}; declared: '
+                         f'{", ".join(settings)}')
+    settings.update(values)
+    return settings
+
+
 def plant_from_settings(values) -> Plant:
     """The plant of the plant node's settings (:data:`PLANT_NODE_SETTINGS`).
 
@@ -886,12 +993,7 @@ def plant_from_settings(values) -> Plant:
         For a setting out of its range, or a muscle file that cannot be loaded (the
         message names it).
     """
-    settings = {setting.name: setting.default for setting in PLANT_NODE_SETTINGS}
-    unknown = set(values) - set(settings)
-    if unknown:
-        raise ValueError(f'unknown plant settings {sorted(unknown)}; declared: '
-                         f'{", ".join(settings)}')
-    settings.update(values)
+    settings = _settings(values)
     for setting in PLANT_NODE_SETTINGS:
         error = setting.error(settings[setting.name])
         if error:
@@ -917,8 +1019,52 @@ def plant_from_settings(values) -> Plant:
                  settings['polytropic_exponent'], settings['ambient_pressure'])
 
 
+def initial_state(plant: Plant, values) -> tuple[np.ndarray, list[float]]:
+    """The plant's state at the start its settings ``values`` give, and its commands there.
+
+    Each chamber at ``initial_pressure``, held there by its regulator (a flow valve
+    closed); a joint at its ``initial_angle`` at rest, a muscle where its load rests
+    (:meth:`Plant.at_rest`).
+
+    Raises
+    ------
+    ValueError
+        For an unknown setting, or where no position within the model balances the
+        load at that pressure.
+    """
+    settings = _settings(values)
+    pressure = settings['initial_pressure']
+    pressures = [pressure] * plant.chambers
+    commands = [pressure if plant.regulated else 0.0] * plant.chambers
+    if plant.chambers == 2:
+        return plant.state(pressures, settings['initial_angle']), commands
+    return plant.at_rest(pressures), commands
+
+
+def started_plant(values) -> Plant:
+    """:func:`plant_from_settings`, where the plant node can start it as it steps it.
+
+    At its :func:`initial_state` the model holds, and :class:`FixedStepper` can follow it
+    at ``publish_rate``: the plant node's start-up check, and its file's.
+
+    Raises
+    ------
+    ValueError
+        For a setting out of its range, a start beyond the model, or a load too stiff
+        for the fixed step (the message says which).
+    """
+    plant = plant_from_settings(values)
+    state, commands = initial_state(plant, values)
+    try:
+        FixedStepper(plant, 1.0 / _settings(values)['publish_rate']).stable_steps(
+            state, commands)
+    except LeftModel as error:
+        raise ValueError(f'at the start: {error}') from None
+    return plant
+
+
 #: The plant node's file (``/**/plant_node: ros__parameters:``): config/plant.yaml.
-PLANT_FILE = FileSchema('plant_node', {}, PLANT_NODE_SETTINGS, plant_from_settings)
+PLANT_FILE = FileSchema('plant_node', {}, PLANT_NODE_SETTINGS, started_plant)
 
 
 def load_plant(path=None) -> Plant:

@@ -13,8 +13,10 @@ and for a joint (``load: joint``) the same for each muscle under ``flexor/`` and
 rate [rad/s]) in place of ``length``.
 
 At ``publish_rate`` (1 kHz by default) it steps the plant (:class:`sfm_core.plant.Plant`)
-by one fixed Runge-Kutta step of 1 / publish_rate under the latest command (held between
-commands) and publishes the state, stamped. Its parameters are the core's
+over 1 / publish_rate under the latest command (held between commands), by as many
+fixed Runge-Kutta steps as keep the scheme stable (:class:`sfm_core.plant.FixedStepper`:
+one for the prototype's loads, more for a light load on the fibres), and publishes the
+state, stamped. Its parameters are the core's
 :data:`~sfm_core.parameter_file.PLANT_NODE_SETTINGS` (the file's schema of ``sfm
 simulate`` too), with descriptors, checked at start-up and on every change; a change
 builds a new plant and starts it again from rest at ``initial_pressure``.
@@ -38,7 +40,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from sfm_core.parameter_file import PLANT_NODE_SETTINGS, ParameterFileError, check_settings
-from sfm_core.plant import PLANT_FILE, LeftModel, plant_from_settings
+from sfm_core.plant import (PLANT_FILE, FixedStepper, LeftModel, initial_state,
+                            plant_from_settings, started_plant)
 
 from . import conversions
 from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, run
@@ -93,19 +96,11 @@ class PlantNode(ModelNode):
 
     def _restart(self):
         """The plant at rest at the initial pressure, its commands holding it there."""
-        self._state = self._initial_state(self._plant, self._settings)
-        start = self._settings['initial_pressure']
-        self._commands = [start if self._plant.regulated else 0.0] * self._plant.chambers
+        self._state, self._commands = initial_state(self._plant,
+                                                    self._plant_settings(self._settings))
         self._time = 0.0
+        self._stepper = FixedStepper(self._plant, 1.0 / self._settings['publish_rate'])
         self._left = None          # the LeftModel error where the state left the model
-
-    @staticmethod
-    def _initial_state(plant, settings):
-        """At rest at the initial pressure; a joint at its initial angle, at rest."""
-        pressures = [settings['initial_pressure']] * plant.chambers
-        if plant.chambers == 2:
-            return plant.state(pressures, settings['initial_angle'])
-        return plant.at_rest(pressures)
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """Accept a change only if the plant it makes is valid, else say why."""
@@ -113,11 +108,10 @@ class PlantNode(ModelNode):
         try:
             check_settings(changes, PLANT_NODE_SETTINGS)
             settings = {**self._settings, **changes}
-            plant = plant_from_settings(self._plant_settings(settings))
+            plant = started_plant(self._plant_settings(settings))
             if plant.chambers != self._plant.chambers:
                 raise ValueError('load: a joint and a single muscle have other topics; '
                                  'start the node again with the other load')
-            plant.rates(self._initial_state(plant, settings), [0.0] * plant.chambers)
         except (ValueError, ParameterFileError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
@@ -170,11 +164,10 @@ class PlantNode(ModelNode):
 
     def _tick(self) -> None:
         if self._left is None:
-            step = 1.0 / self._settings['publish_rate']
             try:
-                self._state = self._plant.step(self._state, tuple(self._commands),
-                                               self._time, step)
-                self._time += step
+                self._state, _ = self._stepper.advance(self._state, tuple(self._commands),
+                                                       self._time)
+                self._time += self._stepper.interval
             except LeftModel as error:
                 self._left = error
                 self.get_logger().error(f'the plant left the model at t = {self._time:.6g}'

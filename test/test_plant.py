@@ -249,6 +249,28 @@ def test_halving_the_fixed_step_changes_the_results_by_under_1e_4(feed):
             assert np.max(np.abs(a - b)) <= 1e-4 * np.max(np.abs(a)), name
 
 
+def test_a_light_load_on_the_fibres_is_stepped_within_its_stable_step(prototype):
+    # 50 g rings on the straight tube's fibres faster than one 1 ms step can follow
+    plant = Plant(Regulator(VALVE, 0.02), HangingMass(0.05), prototype)
+    start = plant.at_rest([0.0])
+    assert plant.step_limit(start, 0.0) < 0.6e-3
+    profile = step_profile(0.0, 1e5, 0.05)
+    stiff = simulate(plant, profile, 0.5, start)
+    stepped = simulate(plant, profile, 0.5, start, method='fixed')
+    one_step = simulate(plant, profile, 0.5, start, method='fixed', step=1e-3)
+    assert stiff.ended is stepped.ended is Status.OK, stepped.message
+    assert np.max(np.abs(stepped.length - stiff.length)) < 1e-5
+    n = len(one_step.time)
+    assert np.max(np.abs(one_step.length - stiff.length[:n])) > 1e-3     # what it fixes
+
+
+def test_a_load_too_light_for_the_fixed_step_ends_the_run_saying_so(prototype):
+    plant = Plant(Regulator(VALVE, 0.02), HangingMass(1e-6), prototype)
+    trace = simulate(plant, step_profile(0.0, 1e5, 0.0), 0.1, method='fixed')
+    assert trace.ended is Status.NOT_CONVERGED and len(trace.time) == 1
+    assert 'stable' in trace.message and 'Radau' in trace.message
+
+
 def test_a_regulator_step_brings_the_chamber_to_its_set_point(prototype):
     plant = Plant(Regulator(VALVE, 0.02), Isometric(0.095), prototype)
     trace = simulate(plant, step_profile(0.0, 3e5, 0.0), 0.5, method='fixed')

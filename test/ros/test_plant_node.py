@@ -64,7 +64,9 @@ def test_it_refuses_a_bad_parameter_naming_it(plant_node, probe):
     for name, value, reason in (('mass', -2.0, 'mass = -2.0'),
                                 ('valve_conductance', 0.0, 'valve_conductance'),
                                 ('valve_critical_ratio', 1.0, 'valve_critical_ratio'),
-                                ('polytropic_exponent', math.nan, 'polytropic_exponent')):
+                                ('polytropic_exponent', math.nan, 'polytropic_exponent'),
+                                # beyond the model at rest: 5 bar at 95 mm
+                                ('initial_pressure', 5e6, 'at the start')):
         request = SetParameters.Request(parameters=[Parameter(
             name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
                                             double_value=value))])
@@ -77,10 +79,13 @@ def test_it_refuses_a_bad_parameter_naming_it(plant_node, probe):
 @pytest.mark.parametrize('argument, reason', [
     ('mass:=-2.0', 'mass'), ('valve_conductance:=0.0', 'valve_conductance'),
     ('valve_critical_ratio:=1.0', 'valve_critical_ratio'), ('valve:=pneumatic', 'valve'),
-    ('muscle_file:=/no/such.yaml', 'does not exist')])
+    ('muscle_file:=/no/such.yaml', 'does not exist'),
+    # 1 mg hanging on the fibres: no fixed step at 1 kHz follows it
+    ('load:=mass mass:=1e-6', 'to stay stable')])
 def test_it_refuses_to_start_with_a_bad_parameter_in_one_line(ros_context, argument,
                                                               reason):
-    node = NodeProcess('/bad_plant', '-p', argument, params_file=PLANT_FILE, command=PLANT)
+    arguments = [word for setting in argument.split() for word in ('-p', setting)]
+    node = NodeProcess('/bad_plant', *arguments, params_file=PLANT_FILE, command=PLANT)
     try:
         code = node.process.wait(timeout=30)
         output = node.process.stdout.read()
