@@ -31,12 +31,13 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import FluidPressure  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from sfm_core import PARAMETER_SPECS, load_parameters  # noqa: E402
 from sfm_muscle.msg import MuscleValues  # noqa: E402
-from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS  # noqa: E402
+from sfm_ros.node_support import OUTPUT_QOS  # noqa: E402
 
 import report  # noqa: E402
 
@@ -44,6 +45,11 @@ ROOT = Path(__file__).resolve().parent.parent
 AMBIENT = 101325.0
 LENGTH = 0.095
 TICKS = os.sysconf('SC_CLK_TCK')
+#: The driver's queue of answers: deep, so that the messages counted lost are the
+#: node's, not the driver's (which publishes a burst, without taking answers, to catch
+#: up after a stall of its own).
+ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.BEST_EFFORT)
 #: Messages streamed before each measured stream and not counted: the first seconds of
 #: a fresh driver and node (allocations, page faults, discovery's last traffic) lost
 #: several times more messages than the rest, so whichever ran first was worse off.
@@ -150,7 +156,7 @@ class GroupStream:
                                                  OUTPUT_QOS)
         lengths = driver.create_publisher(MuscleValues, f'{namespace}/lengths', OUTPUT_QOS)
         answers = driver.create_subscription(MuscleValues, f'{namespace}/forces',
-                                             self._on_answer, SENSOR_QOS)
+                                             self._on_answer, ANSWER_QOS)
         driver.wait_match(self.pressures, answers)
         for _ in range(20):
             lengths.publish(MuscleValues(name=self.names, value=[LENGTH] * muscles))
@@ -243,7 +249,7 @@ def run_muscle(count, rate):
             if k is not None and k not in arrived:
                 arrived[k] = time.perf_counter()
         answers = driver.create_subscription(Float64, f'{namespace}/force', on_force,
-                                             SENSOR_QOS)
+                                             ANSWER_QOS)
         driver.wait_match(pressure, answers)
         for _ in range(20):
             length.publish(Float64(data=LENGTH))

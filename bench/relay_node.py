@@ -2,8 +2,8 @@
 
 It subscribes to ``pressure`` and ``force_target`` with the muscle node's QoS and
 republishes each message at once on ``force`` and ``pressure_command``, and a group's
-``pressures`` array on ``forces`` (its names, values and stamp), doing nothing else:
-the floor any Python ROS node on this machine sits on.
+``pressures`` array on ``forces`` (its names, values and stamp; with the group node's
+queue), doing nothing else: the floor any Python ROS node on this machine sits on.
 """
 
 import signal
@@ -18,7 +18,7 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
 from sfm_muscle.msg import MuscleValues
-from sfm_ros.node_support import OUTPUT_QOS, SENSOR_QOS
+from sfm_ros.node_support import ARRAY_QOS, OUTPUT_QOS, SENSOR_QOS
 
 
 class Relay(Node):
@@ -32,7 +32,7 @@ class Relay(Node):
         self.create_subscription(Float64, 'length', lambda message: None, SENSOR_QOS)
         self.create_subscription(Float64, 'force_target', self._on_target, SENSOR_QOS)
         self._forces = self.create_publisher(MuscleValues, 'forces', OUTPUT_QOS)
-        self.create_subscription(MuscleValues, 'pressures', self._forces.publish, SENSOR_QOS)
+        self.create_subscription(MuscleValues, 'pressures', self._forces.publish, ARRAY_QOS)
 
     def _on_pressure(self, message):
         self._force.publish(Float64(data=message.fluid_pressure))

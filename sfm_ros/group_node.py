@@ -41,7 +41,8 @@ from sfm_core.results import Status
 from sfm_muscle.msg import JointTargets, MuscleValues
 
 from . import conversions
-from .node_support import OUTPUT_QOS, SENSOR_QOS, ModelNode, descriptor, run, spec_descriptor
+from .node_support import (ARRAY_QOS, OUTPUT_QOS, ModelNode, descriptor, run,
+                           spec_descriptor)
 
 NODE_NAME = GROUP_FILE.node_name
 _PULLS = (Status.OK, Status.STRAIN_LIMIT)
@@ -97,22 +98,20 @@ class GroupNode(ModelNode):
         self._names_list = list(self._group.names)
         self._whole = list(range(count))    # the indices of a message of the whole group
 
-        self._forces_pub = self.create_publisher(MuscleValues, 'forces', OUTPUT_QOS)
-        self._commands_pub = self.create_publisher(MuscleValues, 'pressure_commands',
-                                                   OUTPUT_QOS)
-        self._torques_pub = self.create_publisher(MuscleValues, 'torques', OUTPUT_QOS)
-        self._stiffnesses_pub = self.create_publisher(MuscleValues, 'stiffnesses', OUTPUT_QOS)
+        self._forces_out, self._commands_out, self._torques_out, self._stiffnesses_out = (
+            _Outgoing(self.create_publisher(MuscleValues, topic, OUTPUT_QOS))
+            for topic in ('forces', 'pressure_commands', 'torques', 'stiffnesses'))
         guarded = self.guarded
         self.create_subscription(MuscleValues, 'pressures', guarded(self._on_pressures),
-                                 SENSOR_QOS)
+                                 ARRAY_QOS)
         self.create_subscription(MuscleValues, 'lengths', guarded(self._on_lengths),
-                                 SENSOR_QOS)
+                                 ARRAY_QOS)
         self.create_subscription(JointState, 'joint_states', guarded(self._on_joint_states),
-                                 SENSOR_QOS)
+                                 ARRAY_QOS)
         self.create_subscription(MuscleValues, 'force_targets',
-                                 guarded(self._on_force_targets), SENSOR_QOS)
+                                 guarded(self._on_force_targets), ARRAY_QOS)
         self.create_subscription(JointTargets, 'joint_targets',
-                                 guarded(self._on_joint_targets), SENSOR_QOS)
+                                 guarded(self._on_joint_targets), ARRAY_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, guarded(self._publish_group_diagnostics))
         self.get_logger().info(f'serving {count} muscles and {len(self._group.joints)} '
@@ -310,7 +309,7 @@ class GroupNode(ModelNode):
                 else:
                     why[i] = _REASONS[status]
         if names:
-            self._forces_pub.publish(_values(stamp, names, forces))
+            self._forces_out.publish(stamp, names, forces)
         if self._joint_of:
             self._update_joints(ready, stamp)
 
@@ -333,8 +332,8 @@ class GroupNode(ModelNode):
             torques.append(state.torque)
             stiffnesses.append(state.stiffness)
         if names:
-            self._torques_pub.publish(_values(stamp, names, torques))
-            self._stiffnesses_pub.publish(_values(stamp, names, stiffnesses))
+            self._torques_out.publish(stamp, names, torques)
+            self._stiffnesses_out.publish(stamp, names, stiffnesses)
 
     # -- commands -------------------------------------------------------------------------
 
@@ -397,8 +396,8 @@ class GroupNode(ModelNode):
             return
         absolute = self._settings['pressure_reference'] == 'absolute'
         ambient = self._settings['ambient_pressure']
-        self._commands_pub.publish(_values(
-            stamp, names, [p + ambient for p in gauges] if absolute else gauges))
+        self._commands_out.publish(
+            stamp, names, [p + ambient for p in gauges] if absolute else gauges)
 
     # -- diagnostics -------------------------------------------------------------------
 
@@ -436,12 +435,26 @@ class GroupNode(ModelNode):
         self._diagnostics_pub.publish(array)
 
 
-def _values(stamp, names, values) -> MuscleValues:
-    # names from the group and floats from the core: rosidl's per-element checks (a
-    # tenth of a 64-muscle message's time) would find nothing
-    message = MuscleValues(name=names, value=values, check_fields=False)
-    message.header.stamp = stamp
-    return message
+class _Outgoing:
+    """A publisher of MuscleValues with one message of its own, filled anew for each.
+
+    publish() serializes the message before it returns, so the one message serves every
+    publish: a new one (its header, its stamp, its array) was a quarter of a 64-muscle
+    message's time in the node. Its names and values come from the group and the core:
+    rosidl's per-element checks (a tenth of that time) would find nothing.
+    """
+
+    def __init__(self, publisher):
+        self._publisher = publisher
+        self._message = MuscleValues(check_fields=False)
+
+    def publish(self, stamp, names: list, values: list) -> None:
+        """``values`` by ``names``, stamped ``stamp`` (a builtin_interfaces Time)."""
+        message = self._message
+        message.header.stamp = stamp
+        message.name = names
+        message.value = values
+        self._publisher.publish(message)
 
 
 def main(args=None) -> int:

@@ -34,6 +34,13 @@ from . import startup
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
+#: A group's arrays in: as SENSOR_QOS, with 100 ms of messages at 1 kHz. A partial
+#: message updates only the names it carries, so one dropped is an update lost, not a
+#: sample superseded; a deeper queue carries a stall of the machine (or a driver's
+#: catch-up burst after one) that overflowed 10, and the node drains it at ~0.1 ms each.
+ARRAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)
 #: Outputs: reliable, so that reliable and best-effort subscribers both match.
 OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
