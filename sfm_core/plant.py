@@ -597,22 +597,22 @@ def _flow_valve(valve: FlowValve, command: float, chamber: float, ambient: float
 
 
 class TooStiff(LeftModel):
-    """The fixed-step scheme would need more steps per interval than it may take."""
+    """The fixed-step scheme's stable step is below :data:`MIN_STEP` here."""
 
-    def __init__(self, needed: int, interval: float, limit: float):
+    def __init__(self, limit: float):
         ArithmeticError.__init__(
-            self, f'the fixed-step scheme needs {needed} steps of the {interval:g} s '
-            f'interval to stay stable (its stable step is {limit:.3g} s here), more than '
-            f'{MAX_SUBSTEPS}: a stiffer load than it can follow (use Radau offline, or a '
-            'heavier load)')
+            self, f'the fixed-step scheme would need steps of {STABILITY_MARGIN * limit:.3g} '
+            f's to stay stable here, below {MIN_STEP:g} s: a stiffer load than it follows '
+            'in real time (use Radau offline, or a heavier load)')
         self.status = Status.NOT_CONVERGED
         self.chamber = -1
 
 
 #: The share of :meth:`Plant.step_limit` within which the fixed-step scheme steps.
 STABILITY_MARGIN = 0.9
-#: The most Runge-Kutta steps the fixed-step scheme takes in one output interval.
-MAX_SUBSTEPS = 100
+#: The least step the fixed-step scheme takes [s]: 1e5 steps a simulated second, some
+#: 4 s of computing, far from real time.
+MIN_STEP = 1e-5
 #: Intervals between checks of the stable step where no muscle changes its branch.
 RECHECK_INTERVALS = 20
 
@@ -654,7 +654,7 @@ class FixedStepper:
         ------
         LeftModel
             Where a stage's state is beyond the model; :class:`TooStiff` where a stable
-            interval would take more than ``MAX_SUBSTEPS`` steps.
+            step would be below ``MIN_STEP``.
         """
         plant = self.plant
         start = plant.rates(y, command(time) if callable(command) else command)
@@ -676,13 +676,12 @@ class FixedStepper:
         Raises
         ------
         TooStiff
-            Where that is more than ``MAX_SUBSTEPS``.
+            Where that step would be below ``MIN_STEP``.
         """
         limit = self.plant.step_limit(y, commands)
-        needed = max(1, math.ceil(self.interval / (STABILITY_MARGIN * limit)))
-        if needed > MAX_SUBSTEPS:
-            raise TooStiff(needed, self.interval, limit)
-        return needed
+        if STABILITY_MARGIN * limit < MIN_STEP:
+            raise TooStiff(limit)
+        return max(1, math.ceil(self.interval / (STABILITY_MARGIN * limit)))
 
 
 # -- what a run gives ----------------------------------------------------------------

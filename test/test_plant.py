@@ -269,6 +269,10 @@ def test_a_load_too_light_for_the_fixed_step_ends_the_run_saying_so(prototype):
     trace = simulate(plant, step_profile(0.0, 1e5, 0.0), 0.1, method='fixed')
     assert trace.ended is Status.NOT_CONVERGED and len(trace.time) == 1
     assert 'stable' in trace.message and 'Radau' in trace.message
+    # a slow output rate is many steps to a sample, not a refusal
+    slow = simulate(Plant(Regulator(VALVE, 0.02), HangingMass(2.0), prototype),
+                    step_profile(0.0, 1e5, 0.0), 1.0, rate=5.0, method='fixed')
+    assert slow.ended is Status.OK and len(slow.time) == 6
 
 
 def test_a_regulator_step_brings_the_chamber_to_its_set_point(prototype):
