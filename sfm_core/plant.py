@@ -22,9 +22,10 @@ near its supply pressure responds in milliseconds. Radau is implicit and is give
 rates' Jacobian from the model's own slopes (dF/dl, dF/dp, dV/dp, dV/dl and the
 valve's flow slope), so it takes the steps the motion needs, not the ones stability
 would force. The fixed-step scheme is explicit: its step must resolve the fastest of
-these (:meth:`Plant.step_limit` says the largest stable step: 1.7 ms for the prototype
-lifting 2 kg on its straight tube, 0.48 ms for 50 g). :class:`FixedStepper` splits each
-output interval into as many steps as keep it within that bound.
+these (:meth:`Plant.step_limit` says the largest step: 0.72 ms for the prototype
+holding 2 kg at 0 Pa, where its small chamber fills fast, 16 ms at 1 bar; 0.48 ms for
+50 g). :class:`FixedStepper` splits each output interval into as many steps as keep it
+within that bound.
 
 Assumptions (beyond the paper's): the air's temperature is the plant's, in the chamber
 and at the valve (the polytropic law stands for the heat exchanged); a slack muscle's
@@ -532,14 +533,19 @@ class Plant:
                  - mass_flow(c, out - h, chamber, temperature)) / (2 * h))
 
     def step_limit(self, y: np.ndarray, commands) -> float:
-        """The largest stable step [s] of the fixed-step scheme at ``y``.
+        """The largest step [s] the fixed-step scheme may take at ``y``.
 
-        2.78 / (the Jacobian's largest eigenvalue's modulus): the classical Runge-Kutta
-        scheme's stability bound on the negative real axis, and near it on the imaginary.
+        For each eigenvalue lambda of the Jacobian, 2.78 / |lambda|, the classical
+        Runge-Kutta scheme's stability bound on the negative real axis (and near it on
+        the imaginary), and 1.2 / |Re lambda|, within which a decay's stages do not
+        overshoot its end (the last stage does past 1.3): a stable step beyond it sent a
+        regulator's output, lagging 0.5 ms, below 0 Pa absolute at a stage, where the
+        valve's flow has no value.
         """
         eigenvalues = np.linalg.eigvals(self.jacobian(y, commands))
-        fastest = float(np.max(np.abs(eigenvalues)))
-        return math.inf if fastest == 0.0 else 2.78 / fastest
+        limits = [2.78 / abs(value) for value in eigenvalues if value != 0.0]
+        limits += [1.2 / abs(value.real) for value in eigenvalues if value.real != 0.0]
+        return min(limits, default=math.inf)
 
     def step(self, y: np.ndarray, command: Callable[[float], Sequence[float]] | Sequence[float],
              time: float, step: float) -> np.ndarray:
@@ -610,9 +616,9 @@ class TooStiff(LeftModel):
 
 #: The share of :meth:`Plant.step_limit` within which the fixed-step scheme steps.
 STABILITY_MARGIN = 0.9
-#: The least step the fixed-step scheme takes [s]: 1e5 steps a simulated second, some
-#: 4 s of computing, far from real time.
-MIN_STEP = 1e-5
+#: The least step the fixed-step scheme takes [s]: 1e4 steps a simulated second, about
+#: half a core at ~45 us a step here, the most a plant node keeps up with in real time.
+MIN_STEP = 1e-4
 #: Intervals between checks of the stable step where no muscle changes its branch.
 RECHECK_INTERVALS = 20
 

@@ -264,6 +264,77 @@ def test_a_light_load_on_the_fibres_is_stepped_within_its_stable_step(prototype)
     assert np.max(np.abs(one_step.length - stiff.length[:n])) > 1e-3     # what it fixes
 
 
+def test_a_regulator_faster_than_the_step_is_followed_within_its_range(prototype):
+    # tau = 0.5 ms at 1 kHz: one Runge-Kutta step is stable (z = 1.95), but its last
+    # stage overshot the set-point by 280 kPa, below 0 Pa absolute, and the state was NaN
+    from sfm_core.plant import FixedStepper
+    plant = Plant(Regulator(VALVE, 5.12e-4), Isometric(0.095), prototype, exponent=1.0)
+    state = np.array([28425.3, 458265.3, 0.095, 0.0, 6.18e-5])
+    stepper = FixedStepper(plant, 1e-3)
+    for _ in range(20):
+        state, _ = stepper.advance(state, (153041.4,), 0.0)
+        assert np.all(np.isfinite(state)) and state[1] >= 153041.4 - 1e-6
+    assert stepper.steps >= 2
+    assert state[1] == pytest.approx(153041.4, rel=1e-6)
+
+
+def draw_setting(rng, setting):
+    """A value of a plant setting within its declared range.
+
+    Its ends, its default, or log-uniform between (uniform where the range holds 0).
+    """
+    if setting.choices:
+        return str(rng.choice(setting.choices))
+    low, high = setting.minimum, setting.maximum
+    pick = rng.random()
+    if pick < 0.15:
+        return low
+    if pick < 0.3:
+        return high
+    if pick < 0.6:
+        return setting.default
+    if low > 0.0:
+        return float(np.exp(rng.uniform(np.log(low), np.log(high))))
+    return float(rng.uniform(low, min(high, 10.0 * abs(setting.default) + 1.0)))
+
+
+@pytest.mark.parametrize('seed', range(2))
+def test_the_plant_node_stepping_random_settings_and_commands_stays_finite(seed):
+    # what the plant node does, over its declared ranges: a start it cannot step is
+    # refused (ValueError), a state beyond the model ends the run (LeftModel), and every
+    # state it would publish is finite; once, a Runge-Kutta stage took a regulator's
+    # output below 0 Pa absolute, and its flow made the next state NaN
+    from sfm_core.parameter_file import PLANT_NODE_SETTINGS
+    from sfm_core.plant import FixedStepper, LeftModel, initial_state, started_plant
+    rng = np.random.default_rng(4100 + seed)
+    fixed = {'muscle_file', 'joint_file', 'joint_name', 'pressure_reference',
+             'input_timeout'}
+    outcomes = {'refused': 0, 'ran': 0, 'left': 0}
+    for _ in range(60):
+        values = {s.name: draw_setting(rng, s) for s in PLANT_NODE_SETTINGS
+                  if s.name not in fixed and rng.random() < 0.5}
+        # at 100 Hz and more: a slower rate is the same steps, more of them a message
+        values['publish_rate'] = max(values.get('publish_rate', 1000.0), 100.0)
+        try:
+            plant = started_plant(values)
+        except ValueError:
+            outcomes['refused'] += 1
+            continue
+        state, commands = initial_state(plant, values)
+        stepper = FixedStepper(plant, 1.0 / values['publish_rate'])
+        low, high = plant.valve.command_range()
+        try:
+            for interval in range(30):
+                if interval % 10 == 0:
+                    commands = [float(rng.uniform(low, high)) for _ in commands]
+                state, _ = stepper.advance(state, tuple(commands), 0.0)
+                assert np.all(np.isfinite(state)), (values, commands, state)
+            outcomes['ran'] += 1
+        except LeftModel:
+            outcomes['left'] += 1
+    assert min(outcomes.values()) >= 3, outcomes
+
+
 def test_a_load_too_light_for_the_fixed_step_ends_the_run_saying_so(prototype):
     plant = Plant(Regulator(VALVE, 0.02), HangingMass(1e-6), prototype)
     trace = simulate(plant, step_profile(0.0, 1e5, 0.0), 0.1, method='fixed')
