@@ -28,8 +28,8 @@ from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import FluidPressure  # noqa: E402
 
 from sfm_core import load_parameters  # noqa: E402
-from sfm_core.plant import (HangingMass, Isometric, Plant, Regulator, simulate,  # noqa: E402
-                            step_profile)
+from sfm_core.plant import HangingMass, Isometric, Plant, Regulator  # noqa: E402
+from sfm_core.simulation import simulate, step_profile  # noqa: E402
 from sfm_core.valves import conductance  # noqa: E402
 from sfm_ros.node_support import SENSOR_QOS  # noqa: E402
 

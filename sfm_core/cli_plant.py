@@ -22,8 +22,9 @@ from .parameter_file import PLANT_NODE_SETTINGS
 from .cli_output import Table, writable
 from .parameter_file import check_values, file_values
 from .params import prototype_file
-from .plant import (PLANT_FILE, FlowValve, Plant, initial_state, plant_from_settings,
-                    ramp_profile, simulate, sine_profile, step_profile, table_profile)
+from .plant import FlowValve, Plant
+from .plant_settings import PLANT_FILE, initial_state, plant_from_settings
+from .simulation import ramp_profile, simulate, sine_profile, step_profile, table_profile
 from .results import Status
 from .units import argument_type as _quantity, parse_quantity
 from .valves import REFERENCE_DENSITY

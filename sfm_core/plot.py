@@ -247,7 +247,7 @@ def plot_joint_region(regions, path, title='') -> Path:
 
 
 def plot_trace(trace, path, title='') -> Path:
-    """A simulation's time series (:class:`sfm_core.plant.Trace`): four panels.
+    """A simulation's time series (:class:`sfm_core.simulation.Trace`): four panels.
 
     The chambers' gauge pressures [bar], the pulls [N], the lengths [mm] and the mass
     flows [g/s] over time [s], one line per chamber.

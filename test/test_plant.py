@@ -10,9 +10,11 @@ from sfm_core import Status, solve_force, solve_length
 from sfm_core.chamber import AIR_GAS_CONSTANT, muscle_point, taut_angle
 from sfm_core.feedforward import flow_feedforward, joint_flow_feedforward
 from sfm_core.joint import joint_forward, load_joint
-from sfm_core.plant import (GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, Plant,
-                            Regulator, ramp_profile, simulate, sine_profile, step_profile,
-                            table_profile)
+from sfm_core.plant import (GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, LeftModel,
+                            Plant, Regulator)
+from sfm_core.plant_settings import initial_state, started_plant
+from sfm_core.simulation import (FixedStepper, ramp_profile, simulate, sine_profile,
+                                 step_profile, table_profile)
 from sfm_core.valves import (conductance, flow_valve_command, flow_valve_mass_flow,
                              mass_flow)
 
@@ -267,7 +269,6 @@ def test_a_light_load_on_the_fibres_is_stepped_within_its_stable_step(prototype)
 def test_a_regulator_faster_than_the_step_is_followed_within_its_range(prototype):
     # tau = 0.5 ms at 1 kHz: one Runge-Kutta step is stable (z = 1.95), but its last
     # stage overshot the set-point by 280 kPa, below 0 Pa absolute, and the state was NaN
-    from sfm_core.plant import FixedStepper
     plant = Plant(Regulator(VALVE, 5.12e-4), Isometric(0.095), prototype, exponent=1.0)
     state = np.array([28425.3, 458265.3, 0.095, 0.0, 6.18e-5])
     stepper = FixedStepper(plant, 1e-3)
@@ -305,7 +306,6 @@ def test_the_plant_node_stepping_random_settings_and_commands_stays_finite(seed)
     # state it would publish is finite; once, a Runge-Kutta stage took a regulator's
     # output below 0 Pa absolute, and its flow made the next state NaN
     from sfm_core.parameter_file import PLANT_NODE_SETTINGS
-    from sfm_core.plant import FixedStepper, LeftModel, initial_state, started_plant
     rng = np.random.default_rng(4100 + seed)
     fixed = {'muscle_file', 'joint_file', 'joint_name', 'pressure_reference',
              'input_timeout'}

@@ -1,0 +1,393 @@
+"""The plant in time: the integrators, their command profiles and what a run gives.
+
+:func:`simulate` runs a :class:`sfm_core.plant.Plant` under a command profile
+(:func:`step_profile`, :func:`ramp_profile`, :func:`sine_profile`, :func:`table_profile`)
+by scipy's stiff solvers (``method='Radau'``, offline, with the plant's own Jacobian) or
+the classical Runge-Kutta scheme at a fixed step (``method='fixed'``, as the plant node
+steps it: :class:`FixedStepper`), into a :class:`Trace`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .chamber import AIR_GAS_CONSTANT
+from .plant import JointLoad, LeftModel, Plant, Rates, checked
+from .results import Status
+from .valves import REFERENCE_DENSITY
+
+
+class TooStiff(LeftModel):
+    """The fixed-step scheme's stable step is below :data:`MIN_STEP` here."""
+
+    def __init__(self, limit: float):
+        ArithmeticError.__init__(
+            self, f'the fixed-step scheme would need steps of {STABILITY_MARGIN * limit:.3g} '
+            f's to stay stable here, below {MIN_STEP:g} s: a stiffer load than it follows '
+            'in real time (use Radau offline, or a heavier load)')
+        self.status = Status.NOT_CONVERGED
+        self.chamber = -1
+
+
+#: The share of :meth:`Plant.step_limit` within which the fixed-step scheme steps.
+STABILITY_MARGIN = 0.9
+#: The least step the fixed-step scheme takes [s]: 1e4 steps a simulated second, about
+#: half a core at ~45 us a step here, the most a plant node keeps up with in real time.
+MIN_STEP = 1e-4
+#: Intervals between checks of the stable step where no muscle changes its branch.
+RECHECK_INTERVALS = 20
+
+
+class FixedStepper:
+    """The fixed-step scheme over output intervals, each in as many steps as keep it stable.
+
+    An explicit step is stable only within :meth:`Plant.step_limit`, and that moves with
+    the state: a light load on the straight tube's fibres rings fast (50 g on the
+    prototype: a stable step of 0.48 ms). Each interval is split into the fewest equal
+    classical Runge-Kutta steps within ``STABILITY_MARGIN`` of the bound at its start,
+    checked again every ``RECHECK_INTERVALS`` intervals and wherever a muscle changes
+    branch (its status, or the straight tube against the barrel). ``steps`` fixes the
+    number instead.
+
+    Parameters
+    ----------
+    plant : Plant
+    interval : float [s]
+        The output interval, > 0.
+    steps : int, optional
+        Runge-Kutta steps per interval, >= 1: fixed, not checked.
+    """
+
+    def __init__(self, plant: Plant, interval: float, steps: int | None = None):
+        self.plant = plant
+        self.interval = checked('interval', interval, 's')
+        if steps is not None and not (isinstance(steps, int) and steps >= 1):
+            raise ValueError(f'steps = {steps!r}: expected a whole number >= 1')
+        self.fixed = steps
+        self.steps = steps or 1
+        self._branches = None
+        self._since = 0
+
+    def advance(self, y: np.ndarray, command, time: float) -> tuple[np.ndarray, Rates]:
+        """The state one interval after ``time`` [s], and the :class:`Rates` at its start.
+
+        Raises
+        ------
+        LeftModel
+            Where a stage's state is beyond the model; :class:`TooStiff` where a stable
+            step would be below ``MIN_STEP``.
+        """
+        plant = self.plant
+        start = plant.rates(y, command(time) if callable(command) else command)
+        if self.fixed is None:
+            branches = tuple((p.status, p.volume_per_pressure == 0.0) for p in start.points)
+            if branches != self._branches or self._since >= RECHECK_INTERVALS:
+                self.steps = self.stable_steps(y, start.commands)
+                self._branches, self._since = branches, 0
+            self._since += 1
+        step = self.interval / self.steps
+        y, _ = plant.advance(y, command, time, step, start)
+        for sub in range(1, self.steps):
+            y = plant.step(y, command, time + sub * step, step)
+        return y, start
+
+    def stable_steps(self, y: np.ndarray, commands) -> int:
+        """The fewest equal steps of an interval from ``y`` within the stable bound.
+
+        Raises
+        ------
+        TooStiff
+            Where that step would be below ``MIN_STEP``.
+        """
+        limit = self.plant.step_limit(y, commands)
+        if STABILITY_MARGIN * limit < MIN_STEP:
+            raise TooStiff(limit)
+        return max(1, math.ceil(self.interval / (STABILITY_MARGIN * limit)))
+
+
+# -- what a run gives ----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Trace:
+    """A simulation's time series, one row per output sample; SI units.
+
+    Attributes
+    ----------
+    time : ndarray [s]
+    command : ndarray, (samples, chambers)
+        The valve's command u [1], or the regulator's set-point [Pa], as held.
+    pressure : ndarray [Pa], (samples, chambers)
+        The chambers' gauge pressures.
+    force : ndarray [N], (samples, chambers)
+        Each muscle's pull (0 where it does not pull).
+    length : ndarray [m], (samples, chambers)
+    position, velocity : ndarray
+        The load's length [m] and rate [m/s], or the joint's angle [rad] and rate [rad/s].
+    mass_flow : ndarray [kg/s], (samples, chambers)
+        Into each chamber.
+    air_used : ndarray [normal litres], (samples,)
+        The air drawn from the supply since the start, at ISO 8778's reference density.
+    status : ndarray of int8, (samples, chambers)
+        Each muscle's :class:`Status` (SLACK where it hangs slack).
+    ended : Status
+        OK where the run reached its end, else the status with which it left the model
+        (the trace then stops at the last sample before).
+    message : str
+        Why it ended where it did.
+    """
+
+    time: np.ndarray
+    command: np.ndarray
+    pressure: np.ndarray
+    force: np.ndarray
+    length: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    mass_flow: np.ndarray
+    air_used: np.ndarray
+    status: np.ndarray
+    ended: Status = Status.OK
+    message: str = 'reached the end'
+
+    def columns(self, names: Sequence[str] = ('flexor', 'extensor')) -> dict[str, np.ndarray]:
+        """The series as named columns with units (``pressure_Pa``, ...), for CSV files."""
+        chambers = self.pressure.shape[1]
+        prefixes = [''] if chambers == 1 else [f'{n}_' for n in names[:chambers]]
+        columns = {'time_s': self.time}
+        for name, unit in (('command', ''), ('pressure', 'Pa'), ('force', 'N'),
+                           ('length', 'm'), ('mass_flow', 'kg_per_s')):
+            for i, prefix in enumerate(prefixes):
+                suffix = f'_{unit}' if unit else ''
+                columns[f'{prefix}{name}{suffix}'] = getattr(self, name)[:, i]
+        if chambers == 2:
+            columns['angle_rad'] = self.position
+        columns['air_used_normal_litres'] = self.air_used
+        return columns
+
+
+def _trace(plant: Plant, times, states, command, ended=Status.OK,
+           message='reached the end', known=()) -> Trace:
+    """The outputs of ``states`` (one row each) at ``times`` (``known``: their first Rates)."""
+    k = plant.chambers
+    rows = {name: np.empty((len(times), k)) for name in
+            ('command', 'pressure', 'force', 'length', 'mass_flow')}
+    status = np.zeros((len(times), k), dtype=np.int8)
+    _, _, x_index, v_index, drawn = plant._layout
+    for row, (t, y) in enumerate(zip(times, states)):
+        rates = known[row] if row < len(known) else plant.rates(y, command(t))
+        rows['command'][row] = rates.commands
+        rows['pressure'][row] = y[:k]
+        rows['force'][row] = [p.pull for p in rates.points]
+        rows['length'][row] = rates.lengths
+        rows['mass_flow'][row] = rates.mass_flows
+        status[row] = [int(p.status) for p in rates.points]
+    states = np.asarray(states).reshape(len(times), plant.size)
+    air = states[:, drawn].sum(axis=1) / REFERENCE_DENSITY * 1e3
+    return Trace(np.asarray(times, dtype=float), rows['command'], rows['pressure'],
+                 rows['force'], rows['length'], states[:, x_index].copy(),
+                 states[:, v_index].copy(), rows['mass_flow'], air, status, ended, message)
+
+
+# -- command profiles ----------------------------------------------------------------
+
+class Profile:
+    """A command over time: ``profile(t)`` gives one value per chamber (or one for all).
+
+    ``breaks`` are the instants where it is not smooth, at which the stiff solver
+    restarts (a step's edge is not a point it should step across).
+    """
+
+    def __init__(self, function: Callable[[float], Sequence[float] | float],
+                 breaks: Sequence[float] = ()):
+        self.function = function
+        self.breaks = tuple(sorted(float(b) for b in breaks))
+
+    def __call__(self, t: float):
+        """The command(s) at ``t`` [s]."""
+        return self.function(t)
+
+
+def step_profile(before, after, at: float = 0.0) -> Profile:
+    """``before`` until ``at`` [s], ``after`` from then on."""
+    return Profile(lambda t: after if t >= at else before, (at,))
+
+
+def ramp_profile(start, end, begin: float, finish: float) -> Profile:
+    """``start`` until ``begin`` [s], linear to ``end`` at ``finish``, then ``end``."""
+    if not finish > begin:
+        raise ValueError(f'ramp from {begin!r} s to {finish!r} s: expected finish > begin')
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+
+    def value(t):
+        share = min(max((t - begin) / (finish - begin), 0.0), 1.0)
+        return start + share * (end - start)
+    return Profile(value, (begin, finish))
+
+
+def sine_profile(mean, amplitude, frequency: float, phase: float = 0.0) -> Profile:
+    """The sine ``mean + amplitude sin(2 pi frequency t + phase)``; ``frequency`` [Hz]."""
+    mean, amplitude = np.asarray(mean, dtype=float), np.asarray(amplitude, dtype=float)
+    return Profile(lambda t: mean + amplitude * math.sin(2.0 * math.pi * frequency * t
+                                                         + phase))
+
+
+def table_profile(times: Sequence[float], values) -> Profile:
+    """Linear between samples (``values`` one row per time, a column per chamber).
+
+    Raises
+    ------
+    ValueError
+        For times not increasing, or values that are not finite.
+    """
+    times = np.asarray(times, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if values.ndim == 1:
+        values = values[:, None]
+    if times.ndim != 1 or len(times) < 2 or not np.all(np.diff(times) > 0.0):
+        raise ValueError('times: expected at least two, increasing')
+    if len(values) != len(times) or not np.all(np.isfinite(values)):
+        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        raise ValueError(f'values: expected one finite row per time (row {bad[:1]} is not)')
+    columns = values.T
+
+    def value(t):
+        return np.array([np.interp(t, times, column) for column in columns])
+    return Profile(value)
+
+
+# -- simulation -----------------------------------------------------------------------
+
+def simulate(plant: Plant, command: Profile | Callable, duration: float,
+             initial: np.ndarray | None = None, rate: float = 1000.0, method: str = 'Radau',
+             step: float | None = None, rtol: float = 1e-9) -> Trace:
+    """Run the plant under ``command`` for ``duration`` [s], sampled at ``rate`` [Hz].
+
+    Parameters
+    ----------
+    plant : Plant
+    command : Profile or callable
+        The commands over time (:func:`step_profile`, ...), held to the valve's range.
+    duration : float [s]
+        > 0.
+    initial : ndarray, optional
+        The starting state (:meth:`Plant.state`, :meth:`Plant.at_rest`); at rest at 0 Pa
+        by default.
+    rate : float [Hz]
+        The output samples' rate, > 0.
+    method : {'Radau', 'BDF', 'fixed'}
+        scipy's stiff solvers, or the fixed-step Runge-Kutta scheme.
+    step : float [s], optional
+        The fixed scheme's step; the output interval must be a whole number of steps.
+        By default as many steps to an interval as keep the scheme stable
+        (:class:`FixedStepper`).
+    rtol : float
+        The stiff solver's relative tolerance.
+
+    Returns
+    -------
+    Trace
+        Up to ``duration``, or to where the state left the model (``ended`` says why).
+
+    Raises
+    ------
+    ValueError
+        For a duration, rate, step or method out of range, or a command that is not
+        finite (the message names it).
+    """
+    checked('duration', duration, 's')
+    checked('rate', rate, 'Hz')
+    profile = command if isinstance(command, Profile) else Profile(command)
+    if initial is None:
+        initial = plant.at_rest([0.0] * plant.chambers)
+    y0 = np.array(initial, dtype=float)
+    if y0.shape != (plant.size,) or not np.all(np.isfinite(y0)):
+        raise ValueError(f'initial: expected {plant.size} finite values, got {initial!r}')
+    count = int(math.floor(duration * rate + 1e-9)) + 1
+    times = np.arange(count) / rate
+    for t in times[:: max(1, count // 50)]:
+        plant.held(profile(t))           # a command that is not finite is refused here
+    if method == 'fixed':
+        return _fixed(plant, profile, y0, times, rate, step)
+    if method not in ('Radau', 'BDF'):
+        raise ValueError(f"method = {method!r}: expected 'Radau', 'BDF' or 'fixed'")
+    return _stiff(plant, profile, y0, times, method, rtol)
+
+
+def _fixed(plant, profile, y0, times, rate, step):
+    interval = 1.0 / rate
+    steps = None
+    if step is not None:
+        steps = round(interval / checked('step', step, 's'))
+        if steps < 1 or abs(steps * step - interval) > 1e-9 * interval:
+            raise ValueError(f'step = {step!r} s: expected the output interval '
+                             f'{interval:g} s divided by a whole number')
+    stepper = FixedStepper(plant, interval, steps)
+    states, known = [y0], []
+    y = y0
+    for index in range(1, len(times)):
+        try:
+            y, start = stepper.advance(y, profile, float(times[index - 1]))
+        except LeftModel as error:
+            return _trace(plant, times[:index], states, profile, error.status, str(error),
+                          known)
+        known.append(start)
+        states.append(y)
+    return _trace(plant, times, states, profile, known=known)
+
+
+def _stiff(plant, profile, y0, times, method, rtol):
+    from scipy.integrate import solve_ivp
+    end = float(times[-1])
+    edges = [0.0, *[b for b in profile.breaks if 0.0 < b < end], end]
+    scale = _scales(plant, y0)
+    states, y = [], y0
+    for start, stop in zip(edges[:-1], edges[1:]):
+        last = stop == end
+        samples = times[(times >= start) & ((times <= stop) if last else (times < stop))]
+        wanted = np.union1d(samples, [stop])
+        # a segment's commands are its own up to its end: a step at `stop` is the next's
+        inside = np.nextafter(stop, -math.inf)
+        left = {}
+
+        def rates(t, y, inside=inside):
+            try:
+                return plant.rates(y, profile(min(t, inside))).rates
+            except LeftModel as error:
+                left.setdefault('error', error)
+                return np.full(len(y), np.nan)
+
+        def jacobian(t, y, inside=inside):
+            try:
+                return plant.jacobian(y, profile(min(t, inside)))
+            except LeftModel:
+                return np.zeros((len(y), len(y)))
+        result = solve_ivp(rates, (start, stop), y, method=method, t_eval=wanted,
+                           jac=jacobian, rtol=rtol, atol=rtol * scale)
+        keep = np.isin(result.t, samples)
+        states.extend(result.y.T[keep])
+        if result.status != 0:
+            error = left.get('error')
+            return _trace(plant, times[:len(states)], states, profile,
+                          error.status if error else Status.NOT_CONVERGED,
+                          str(error) if error else result.message)
+        y = result.y[:, -1]
+    return _trace(plant, times[:len(states)], states, profile)
+
+
+def _scales(plant, y0):
+    """The states' absolute scales for the solver's tolerance."""
+    pressure, regulated, x_index, v_index, drawn = plant._layout
+    scale = np.ones(plant.size)
+    scale[pressure] = scale[regulated] = 1e5
+    if isinstance(plant.load, JointLoad):
+        scale[x_index], scale[v_index] = 1.0, 10.0
+    else:
+        scale[x_index], scale[v_index] = plant.muscles[0].initial_length, 1.0
+    reference = plant.muscles[0]
+    scale[drawn] = 1e5 * math.pi * reference.end_cap_radius ** 2 * reference.initial_length / (
+        AIR_GAS_CONSTANT * plant.temperature)
+    return scale
