@@ -32,10 +32,8 @@ from typing import NamedTuple
 from .equilibrium import curve_point, state, volume_sensitivities
 from .kernel import chamber_kernel
 from .params import MuscleParameters
-from .results import Equilibrium, Status
+from .results import STATUS_OF_CODE, Equilibrium, Status
 from .solve import solve_force
-
-_STATUSES = tuple(Status)
 
 #: The specific gas constant of dry air [J/(kg K)].
 AIR_GAS_CONSTANT = 287.058
@@ -155,7 +153,7 @@ def muscle_point(params: MuscleParameters, pressure: float, length: float) -> Mu
     """
     pressure, length = float(pressure), float(length)
     values = chamber_kernel(params.constants, pressure, length)
-    status = _STATUSES[values[0]]
+    status = STATUS_OF_CODE[values[0]]
     if status is Status.SLACK and values[4] != values[4]:       # NaN: shorter than l0
         volume, per_pressure = _slack_volume(params, pressure, length)
         h = 1e-7 * length

@@ -364,7 +364,7 @@ def chamber_kernel(c: ModelConstants, pressure: float, length: float
         return status, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN
     cap_area = math.pi * c.end_cap_radius * c.end_cap_radius
     if status == _SLACK:
-        if length >= c.initial_length and -math.inf < pressure < math.inf:
+        if length >= c.initial_length:     # (a record of a pressure not finite is invalid)
             return status, 0.0, 0.0, 0.0, cap_area * length, 0.0, cap_area   # on its caps
         return status, 0.0, 0.0, 0.0, _NAN, _NAN, _NAN
     if phi == 0.0:

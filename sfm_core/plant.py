@@ -438,7 +438,7 @@ class Plant:
         ambient, temperature, n = self.ambient, self.temperature, self.exponent
         gas = AIR_GAS_CONSTANT * temperature
         valve = self.valve
-        is_regulator = regulated.start != regulated.stop
+        is_regulator = self.regulated
         dy = [0.0] * len(values)
         points, flows = [], []
         for i, (muscle, length, slope) in enumerate(zip(self.muscles, lengths, slopes)):
@@ -567,19 +567,20 @@ class Plant:
         ``start``: those rates, where the caller has them already.
         """
         held = self.held
-        if callable(command):
-            first, middle, last = (held(command(t)) for t in (time, time + 0.5 * step,
-                                                              time + step))
-        else:
-            first = middle = last = held(command)
+        half = 0.5 * step
         # plain lists: on a state of a few numbers numpy's calls cost more than the sums
         y0 = y.tolist()
-        half = 0.5 * step
         if start is None:
+            first = held(command(time) if callable(command) else command)
             k1, points, lengths, flows = self._rates(y0, first)
         else:
+            first = start.commands
             k1, points, lengths, flows = (start.rates.tolist(), start.points, start.lengths,
                                           start.mass_flows)
+        if callable(command):
+            middle, last = held(command(time + half)), held(command(time + step))
+        else:
+            middle = last = first
         k2 = self._rates([a + half * b for a, b in zip(y0, k1)], middle)[0]
         k3 = self._rates([a + half * b for a, b in zip(y0, k2)], middle)[0]
         k4 = self._rates([a + step * b for a, b in zip(y0, k3)], last)[0]

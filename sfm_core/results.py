@@ -92,6 +92,8 @@ _MEANINGS = {
 
 #: The statuses whose records hold an equilibrium's values (for masks over arrays).
 EQUILIBRIUM_STATUSES = tuple(s for s in Status if s.has_equilibrium)
+#: Each status at its code, for the kernel's plain ints (Status(code) costs ten times more).
+STATUS_OF_CODE = tuple(Status)
 
 
 class Equilibrium(NamedTuple):

@@ -11,7 +11,7 @@ import numpy as np
 
 from .kernel import equilibrium_kernel, forward_kernel, inverse_kernel, sensitivity_kernel
 from .params import MuscleParameters
-from .results import Equilibrium, Status, Stiffness, scalar_floats
+from .results import STATUS_OF_CODE, Equilibrium, Status, Stiffness, scalar_floats
 
 #: Default bound of the inverse solve: 10 bar gauge [Pa].
 DEFAULT_MAX_PRESSURE = 1.0e6
@@ -38,12 +38,9 @@ def _run(loop_name, params, *inputs, rows=12, with_status=True):
     return Equilibrium(*(row.reshape(shape) for row in out), status.reshape(shape))
 
 
-_STATUSES = tuple(Status)
-
-
 def _scalar_record(result) -> Equilibrium:
     # tuple.__new__: the named tuple's own __new__ costs twice as much
-    return tuple.__new__(Equilibrium, result[0] + (_STATUSES[result[1]],))
+    return tuple.__new__(Equilibrium, result[0] + (STATUS_OF_CODE[result[1]],))
 
 
 def solve_force(params: MuscleParameters, pressure, length) -> Equilibrium:
