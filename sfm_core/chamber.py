@@ -157,8 +157,11 @@ def muscle_point(params: MuscleParameters, pressure: float, length: float) -> Mu
     if status is Status.SLACK and values[4] != values[4]:       # NaN: shorter than l0
         volume, per_pressure = _slack_volume(params, pressure, length)
         h = 1e-7 * length
-        per_length = (_slack_volume(params, pressure, length + h)[0]
-                      - _slack_volume(params, pressure, length - h)[0]) / (2.0 * h)
+        if h == 0.0:       # a subnormal length, 1e-7 of which rounds to 0: the caps' tube
+            per_length = math.pi * params.end_cap_radius ** 2
+        else:
+            per_length = (_slack_volume(params, pressure, length + h)[0]
+                          - _slack_volume(params, pressure, length - h)[0]) / (2.0 * h)
         return MusclePoint(0.0, 0.0, 0.0, volume, per_pressure, per_length, status)
     return tuple.__new__(MusclePoint, values[1:] + (status,))
 
@@ -167,9 +170,13 @@ def taut_angle(params: MuscleParameters, length: float) -> float:
     """The wall's half-angle phi [rad] at which fibres of length l0 just tighten at ``length``.
 
     The root of l phi / sin(phi) = l0 (eqs. 7, 8 with lf = l0), for 0 < length < l0;
-    by Newton's iteration from the series phi^2 / 6 = l0 / l - 1.
+    by Newton's iteration from the series phi^2 / 6 = l0 / l - 1. pi / 2 where the
+    fibres are longer than the half circle's arc, l0 >= pi l / 2: they cannot tighten
+    in the model's domain, whose last barrel then ends the slack bridge.
     """
     ratio = params.initial_length / length
+    if ratio >= 0.5 * math.pi:
+        return 0.5 * math.pi
     phi = min(math.sqrt(6.0 * (ratio - 1.0)), 0.5 * math.pi)
     for _ in range(50):
         sin_phi, cos_phi = math.sin(phi), math.cos(phi)

@@ -96,6 +96,18 @@ def test_a_muscle_point_is_the_solve_its_stiffness_and_its_volume_on_every_branc
         assert branch in seen, branch
 
 
+@pytest.mark.parametrize('pressure', [0.0, 5e-324, 5e3])
+def test_a_muscle_point_of_a_subnormal_length_is_slack_not_an_exception(
+        prototype, pressure):
+    # below p* the tube lies slack on its caps; the slack bridge's slope in l is a
+    # difference over 1e-7 of the length: for 5e-324 m that step was 0, and the
+    # quotient a ZeroDivisionError
+    point = muscle_point(prototype, pressure, 5e-324)
+    assert point.status is solve_force(prototype, pressure, 5e-324).status is Status.SLACK
+    assert point[:3] == (0.0, 0.0, 0.0)
+    assert all(math.isfinite(v) and v >= 0.0 for v in point[3:6])
+
+
 def iso6358(c, b, m, p1, p2, t1=REFERENCE_TEMPERATURE):
     """ISO 6358-1's mass flow written out for the test, p1 >= p2."""
     choked = c * REFERENCE_DENSITY * p1 * math.sqrt(REFERENCE_TEMPERATURE / t1)

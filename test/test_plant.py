@@ -59,6 +59,35 @@ def test_the_slack_bridge_meets_the_model_and_its_slope_is_its_own(prototype, le
         assert point.volume_per_pressure == pytest.approx(slope, rel=1e-6)
 
 
+def test_a_slack_muscle_shorter_than_its_fibres_half_circle_bridges_to_the_last_barrel():
+    # r0 = ri (p* = 0) and soft fibres, at the declared ranges' edges: slack at every
+    # pressure at 18 % of l0, where fibres of l0 are longer than the half circle's arc;
+    # the taut angle does not exist there, and its Newton iteration went to phi = 0, a
+    # barrel of infinite radius: a ZeroDivisionError
+    from sfm_core import MuscleParameters
+    from sfm_core.equilibrium import curve_point, state
+    muscle = MuscleParameters(
+        initial_length=0.5693419201541187, chamber_radius=0.00021931921708527794,
+        end_cap_radius=0.00021931921708527794, wall_thickness=1.962612894050086e-07,
+        rubber_youngs_modulus=79341339628.29727, fibre_count=3, fibre_youngs_modulus=1.0,
+        fibre_area=4.808610546263543e-05, max_strain=115.16474204876523,
+        max_fibre_strain=3.079909554414622)
+    length = 0.101
+    assert math.pi * length / 2 < muscle.initial_length
+    assert taut_angle(muscle, length) == math.pi / 2
+    last = state(muscle.constants, curve_point(muscle.constants, length, math.pi / 2,
+                                               False).pressure, length, math.pi / 2)
+    cylinder = math.pi * muscle.end_cap_radius ** 2 * length
+    volumes = []
+    for pressure in (1e-300, 1e3, 1e5, 3e5):
+        point = muscle_point(muscle, pressure, length)
+        assert point.status is Status.SLACK and point.pull == 0.0
+        assert all(math.isfinite(v) for v in point[:6])
+        assert cylinder <= point.volume <= last.volume
+        volumes.append(point.volume)
+    assert volumes == sorted(volumes)
+
+
 # -- valves -----------------------------------------------------------------------------
 
 @pytest.mark.parametrize('command', [-1.0, -0.37, -1e-3, 1e-3, 0.42, 1.0])
