@@ -455,8 +455,13 @@ class Plant:
             else:
                 flow = _flow_valve(valve, commands[i], absolute, ambient, temperature)
                 drawing = flow if commands[i] > 0.0 else 0.0
-            dy[i] = n * (gas * flow - absolute * point.volume_per_length * slope * velocity) / (
-                point.volume + n * absolute * point.volume_per_pressure)
+            capacity = point.volume + n * absolute * point.volume_per_pressure
+            rate = n * (gas * flow - absolute * point.volume_per_length * slope
+                        * velocity) / capacity if capacity > 0.0 else math.nan
+            if not -math.inf < rate < math.inf:
+                # no volume to fill (a length of 1e-310 m), or none the rate fits in
+                raise LeftModel(Status.INVALID_INPUT, i)
+            dy[i] = rate
             dy[drawn.start + i] = drawing
             points.append(point)
             flows.append(flow)
@@ -498,6 +503,9 @@ class Plant:
                 jac[i, regulated.start + i] = n * gas * per_output / capacity
                 jac[regulated.start + i, regulated.start + i] = -1.0 / self.valve.time_constant
             jac[i, v_index] = -n * absolute * point.volume_per_length * slopes[i] / capacity
+            if not np.all(np.isfinite(jac[i])):
+                # a chamber of a volume too small for its slopes (1e-310 m long)
+                raise LeftModel(Status.INVALID_INPUT, i)
             force_rows.append((point.pull_per_pressure, point.pull_per_length))
         load = self.load
         if isinstance(load, HangingMass):

@@ -295,8 +295,8 @@ def simulate(plant: Plant, command: Profile | Callable, duration: float,
     Raises
     ------
     ValueError
-        For a duration, rate, step or method out of range, or a command that is not
-        finite (the message names it).
+        For a duration, rate, step or method out of range, a command that is not
+        finite, or an initial state beyond the model (the message names it).
     """
     checked('duration', duration, 's')
     checked('rate', rate, 'Hz')
@@ -306,6 +306,10 @@ def simulate(plant: Plant, command: Profile | Callable, duration: float,
     y0 = np.array(initial, dtype=float)
     if y0.shape != (plant.size,) or not np.all(np.isfinite(y0)):
         raise ValueError(f'initial: expected {plant.size} finite values, got {initial!r}')
+    try:
+        plant.rates(y0, profile(0.0))
+    except LeftModel as error:
+        raise ValueError(f'initial: a state beyond the model, {error}') from None
     count = int(math.floor(duration * rate + 1e-9)) + 1
     times = np.arange(count) / rate
     for t in times[:: max(1, count // 50)]:
@@ -365,8 +369,16 @@ def _stiff(plant, profile, y0, times, method, rtol):
                 return plant.jacobian(y, profile(min(t, inside)))
             except LeftModel:
                 return np.zeros((len(y), len(y)))
-        result = solve_ivp(rates, (start, stop), y, method=method, t_eval=wanted,
-                           jac=jacobian, rtol=rtol, atol=rtol * scale)
+        try:
+            result = solve_ivp(rates, (start, stop), y, method=method, t_eval=wanted,
+                               jac=jacobian, rtol=rtol, atol=rtol * scale)
+        except (ValueError, np.linalg.LinAlgError) as failure:
+            # scipy's own refusal of a Jacobian or a step that overflowed: where the run
+            # got to stands, with why it stopped
+            error = left.get('error')
+            return _trace(plant, times[:len(states)], states, profile,
+                          error.status if error else Status.NOT_CONVERGED,
+                          str(error) if error else f'{method} failed: {failure}')
         keep = np.isin(result.t, samples)
         states.extend(result.y.T[keep])
         if result.status != 0:

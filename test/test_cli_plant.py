@@ -69,6 +69,9 @@ def test_the_feed_forward_drives_the_simulated_flow_valve_along_the_target(
     (['simulate', '--step', '1bar', '--duration', '-1'], 'duration = -1.0'),
     (['simulate', '--commands', '/no/such.csv'], 'cannot read it'),
     (['feedforward', str(TRAJECTORY)], '--with valve=flow'),
+    # 50 bar at 95 mm: a start past the fibres' limit
+    (['simulate', '--with', 'initial_pressure=5e6', '--step', '1bar'],
+     'initial: a state beyond the model, chamber 0: fibre_limit'),
 ])
 def test_bad_input_is_refused_in_one_line_naming_it(capsys, argv, message):
     err = run(capsys, *argv, code=2).err

@@ -209,6 +209,25 @@ def test_the_joint_at_rest_under_a_load_torque_ends_where_its_torque_balances(me
     assert trace.position[-1] == pytest.approx(balanced, abs=1e-6)
 
 
+@pytest.mark.parametrize('method', METHODS)
+def test_a_start_beyond_the_model_is_refused_naming_it(prototype, method):
+    plant = Plant(Regulator(VALVE, 0.02), Isometric(0.095), prototype)
+    with pytest.raises(ValueError, match='initial: a state beyond the model, chamber 0: '
+                                         'fibre_limit'):
+        simulate(plant, lambda t: 1e5, 0.01, plant.state([5e6]), method=method)
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_a_chamber_too_small_for_its_rates_ends_the_run_saying_so(prototype, method):
+    # 1e-310 m: a volume of 1.5e-314 m^3, whose slopes overflow; the Jacobian's
+    # eigenvalues (a LinAlgError) and scipy's step had no finite number to take
+    plant = Plant(Regulator(VALVE, 0.02), Isometric(1e-310), prototype)
+    with np.errstate(all='ignore'):
+        trace = simulate(plant, step_profile(0.0, 1e5, 0.0), 0.01, method=method)
+    assert trace.ended is Status.INVALID_INPUT and 'chamber 0' in trace.message
+    assert np.all(np.isfinite(trace.pressure))
+
+
 def test_a_state_past_the_model_ends_the_run_saying_why(prototype):
     # 2 kg is too light for 3 bar: the wall wraps past a half circle before it holds it
     plant = Plant(Regulator(VALVE, 0.02), HangingMass(2.0, damping=50.0), prototype)
