@@ -10,22 +10,26 @@ import warnings
 
 from setuptools import setup
 
+#: The modules mypyc compiles: the solver kernel, and the plant's rates on it.
+KERNEL_MODULES = ['sfm_core/equilibrium.py', 'sfm_core/kernel.py', 'sfm_core/plant_kernel.py']
+
 
 def native_kernel():
-    """The solver kernel compiled by mypyc (the same source, typed), or none.
+    """The solver kernel and the plant's rates compiled by mypyc (the same source), or none.
 
-    It runs the scalar solves about 3x faster than CPython does. Without mypyc, with
-    SFM_PURE_PYTHON=1 (a machine without a C compiler), or where mypyc fails in any way
-    (an older mypyc without ``group_name``, a C compiler that refuses its output), the
-    kernel runs as plain Python, after a warning: the same answers, slower.
+    They run the scalar solves about 3x faster than CPython does, the plant's steps 4x.
+    Without mypyc, with SFM_PURE_PYTHON=1 (a machine without a C compiler), or where
+    mypyc fails in any way (an older mypyc without ``group_name``, a C compiler that
+    refuses its output), they run as plain Python, after a warning: the same answers,
+    slower.
     """
     if os.environ.get('SFM_PURE_PYTHON') == '1':
         return []
     try:
         from mypyc.build import mypycify
-        # mypy checks the two modules it compiles, and reads the others only for types
+        # mypy checks the modules it compiles, and reads the others only for types
         extensions = mypycify(['--ignore-missing-imports', '--follow-imports=silent',
-                               'sfm_core/equilibrium.py', 'sfm_core/kernel.py'],
+                               *KERNEL_MODULES],
                               opt_level='3', group_name='sfm_core_native')
     except ImportError:
         return []

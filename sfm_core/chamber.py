@@ -29,14 +29,13 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .equilibrium import curve_point, state, volume_sensitivities
-from .kernel import chamber_kernel
+from . import plant_kernel
+from .equilibrium import volume_sensitivities
 from .params import MuscleParameters
+from .plant_kernel import AIR_GAS_CONSTANT, chamber_point, polytropic_rate
 from .results import STATUS_OF_CODE, Equilibrium, Status
 from .solve import solve_force
 
-#: The specific gas constant of dry air [J/(kg K)].
-AIR_GAS_CONSTANT = 287.058
 #: The temperature of the air the model assumes where none is given [K] (20 degrees C).
 ROOM_TEMPERATURE = 293.15
 #: The ambient (atmospheric) pressure where none is given [Pa].
@@ -110,11 +109,9 @@ def pressure_rate(params: MuscleParameters, record: Equilibrium, mass_flow: floa
     if not temperature > 0.0:
         raise ValueError(f'temperature = {temperature!r} K: expected one above 0 K')
     slopes = volume_slopes(params, record)
-    volume = float(record.volume)
-    absolute = float(record.pressure) + ambient
-    return exponent * (AIR_GAS_CONSTANT * temperature * mass_flow
-                       - absolute * slopes.per_length * length_rate) / (
-        volume + exponent * absolute * slopes.per_pressure)
+    return polytropic_rate(exponent, AIR_GAS_CONSTANT * temperature, mass_flow,
+                           float(record.pressure) + ambient, float(record.volume),
+                           slopes.per_pressure, slopes.per_length, length_rate)
 
 
 class MusclePoint(NamedTuple):
@@ -146,61 +143,19 @@ class MusclePoint(NamedTuple):
 def muscle_point(params: MuscleParameters, pressure: float, length: float) -> MusclePoint:
     """The muscle's pull, volume and their slopes at ``pressure`` [Pa] and ``length`` [m].
 
-    On the model where it holds an equilibrium (:func:`sfm_core.kernel.chamber_kernel`);
-    on the slack bridge (the module's docstring) where the muscle is slack. NaN values
-    where the state is beyond the model (NO_EQUILIBRIUM, FIBRE_LIMIT past the fibres'
-    reach, invalid input): the status says which.
+    On the model where it holds an equilibrium; on the slack bridge (the module's
+    docstring) where the muscle is slack (:func:`sfm_core.plant_kernel.chamber_point`).
+    NaN values where the state is beyond the model (NO_EQUILIBRIUM, FIBRE_LIMIT past
+    the fibres' reach, invalid input): the status says which.
     """
-    pressure, length = float(pressure), float(length)
-    values = chamber_kernel(params.constants, pressure, length)
-    status = STATUS_OF_CODE[values[0]]
-    if status is Status.SLACK and values[4] != values[4]:       # NaN: shorter than l0
-        volume, per_pressure = _slack_volume(params, pressure, length)
-        h = 1e-7 * length
-        if h == 0.0:       # a subnormal length, 1e-7 of which rounds to 0: the caps' tube
-            per_length = math.pi * params.end_cap_radius ** 2
-        else:
-            per_length = (_slack_volume(params, pressure, length + h)[0]
-                          - _slack_volume(params, pressure, length - h)[0]) / (2.0 * h)
-        return MusclePoint(0.0, 0.0, 0.0, volume, per_pressure, per_length, status)
-    return tuple.__new__(MusclePoint, values[1:] + (status,))
+    values = chamber_point(params.constants, float(pressure), float(length), math.nan)
+    return MusclePoint(*values[1:7], STATUS_OF_CODE[values[0]])
 
 
 def taut_angle(params: MuscleParameters, length: float) -> float:
     """The wall's half-angle phi [rad] at which fibres of length l0 just tighten at ``length``.
 
-    The root of l phi / sin(phi) = l0 (eqs. 7, 8 with lf = l0), for 0 < length < l0;
-    by Newton's iteration from the series phi^2 / 6 = l0 / l - 1. pi / 2 where the
-    fibres are longer than the half circle's arc, l0 >= pi l / 2: they cannot tighten
-    in the model's domain, whose last barrel then ends the slack bridge.
+    :func:`sfm_core.plant_kernel.taut_angle`: the root of l phi / sin(phi) = l0, for
+    0 < length < l0; pi / 2 where the fibres are longer than the half circle's arc.
     """
-    ratio = params.initial_length / length
-    if ratio >= 0.5 * math.pi:
-        return 0.5 * math.pi
-    phi = min(math.sqrt(6.0 * (ratio - 1.0)), 0.5 * math.pi)
-    for _ in range(50):
-        sin_phi, cos_phi = math.sin(phi), math.cos(phi)
-        value = phi - ratio * sin_phi
-        step = value / (1.0 - ratio * cos_phi)
-        phi -= step
-        if abs(step) <= 1e-15 * phi:
-            break
-    return phi
-
-
-def _slack_volume(params: MuscleParameters, pressure: float, length: float):
-    """The slack bridge's volume [m^3] and its dV/dp [m^3/Pa] (see the module)."""
-    c = params.constants
-    cylinder = math.pi * c.end_cap_radius ** 2 * length
-    start = c.inflation_pressure
-    if pressure <= start or length >= c.initial_length:
-        return cylinder, 0.0
-    phi = taut_angle(params, length)
-    taut_pressure = curve_point(c, length, phi, False).pressure
-    taut_volume = state(c, taut_pressure, length, phi).volume
-    if taut_pressure <= start:
-        return taut_volume, 0.0
-    per_pressure = (taut_volume - cylinder) / (taut_pressure - start)
-    if pressure >= taut_pressure:
-        return taut_volume, 0.0
-    return cylinder + per_pressure * (pressure - start), per_pressure
+    return plant_kernel.taut_angle(params.constants, float(length))

@@ -31,8 +31,7 @@ import sys
 from typing import Final
 
 from .equilibrium import (CurvePoint, curve_point, curve_terms, force_sensitivities, state,
-                          state_terms, straight_sensitivities, straight_state,
-                          volume_sensitivities)
+                          state_terms, straight_sensitivities, straight_state)
 from .params import ModelConstants
 from .results import Status
 
@@ -343,41 +342,6 @@ def sensitivity_kernel(c: ModelConstants, pressure: float, length: float,
     if not 0.0 < phi <= _HALF_PI:
         return _NAN, _NAN
     return force_sensitivities(c, pressure, length, phi)
-
-
-def chamber_kernel(c: ModelConstants, pressure: float, length: float
-                   ) -> tuple[int, float, float, float, float, float, float]:
-    """What a chamber in time needs of the model at a gauge pressure [Pa] and length [m].
-
-    ``(status, pull [N], dpull/dl [N/m], dpull/dp [m^2], V [m^3], dV/dp [m^3/Pa],
-    dV/dl [m^2])`` of :func:`forward_kernel`'s record, in one compiled call. The pull is
-    F with its slopes where the muscle pulls, 0 with none where its pull is nothing
-    (no pull; slack). The volume is the record's, with its slopes: on the straight tube
-    (phi = 0) the cylinder pi r0^2 l, which the fibres or the caps hold at its length
-    whatever the pressure. NaN where the record gives no wall: beyond the model, and a
-    slack muscle shorter than l0, whose wall the model does not shape.
-    """
-    values, status = forward_kernel(c, pressure, length)
-    force, phi, volume = values[0], values[4], values[11]
-    pulls = status == _OK or status == _STRAIN_LIMIT
-    if not (pulls or status == _NO_PULL or status == _SLACK):
-        return status, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN
-    cap_area = math.pi * c.end_cap_radius * c.end_cap_radius
-    if status == _SLACK:
-        if length >= c.initial_length:     # (a record of a pressure not finite is invalid)
-            return status, 0.0, 0.0, 0.0, cap_area * length, 0.0, cap_area   # on its caps
-        return status, 0.0, 0.0, 0.0, _NAN, _NAN, _NAN
-    if phi == 0.0:
-        force_per_length, force_per_pressure = straight_sensitivities(c)
-        volume_per_pressure, volume_per_length = 0.0, cap_area
-    else:
-        force_per_length, force_per_pressure = force_sensitivities(c, pressure, length, phi)
-        volume_per_pressure, volume_per_length = volume_sensitivities(c, pressure, length,
-                                                                      phi)
-    if not pulls:
-        force, force_per_length, force_per_pressure = 0.0, 0.0, 0.0
-    return (status, force, force_per_length, force_per_pressure, volume,
-            volume_per_pressure, volume_per_length)
 
 
 def _pull(force: float, status: int) -> float:

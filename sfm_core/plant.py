@@ -14,7 +14,11 @@ muscle_point`): the valve's ISO 6358-1 flow fills the chamber, the pressure's ra
 :func:`sfm_core.chamber.pressure_rate`'s polytropic balance, the muscle's pull moves the
 load. Both integrators of :mod:`sfm_core.simulation` take these rates: ``method='Radau'``
 (scipy's stiff solver, for offline runs) and ``method='fixed'`` (the classical
-Runge-Kutta scheme at a fixed step, as the plant node steps it).
+Runge-Kutta scheme at a fixed step, as the plant node steps it). The rates and the
+Runge-Kutta steps are computed on floats by :mod:`sfm_core.plant_kernel` (compiled by
+mypyc), from this record flattened once (:class:`sfm_core.plant_kernel.PlantSpec`); this
+module validates the plant, holds the commands to the valve's range and says why a
+state left the model.
 
 Stiffness. A stretched muscle's straight tube pulls through its fibres, dF/dl = N Ef Af
 / l0 (1.7e6 N/m for the prototype): a 2 kg load rings at 150 Hz on it, and a chamber
@@ -41,11 +45,12 @@ from typing import Callable, NamedTuple, Sequence, Union
 import numpy as np
 
 from .chamber import (AIR_GAS_CONSTANT, AMBIENT_PRESSURE, DEFAULT_EXPONENT, ROOM_TEMPERATURE,
-                      muscle_point)
+                      MusclePoint)
 from .joint import JointParameters
 from .params import MuscleParameters
-from .results import Status
-from .valves import Conductance, conductance, mass_flow
+from .plant_kernel import PlantSpec, plant_rates, rk4_steps, valve_flow
+from .results import STATUS_OF_CODE, Status
+from .valves import Conductance, conductance
 
 #: Standard gravity [m/s^2].
 GRAVITY = 9.80665
@@ -265,6 +270,7 @@ class Plant:
     muscles: tuple = field(init=False, repr=False, compare=False)
     _layout: tuple = field(init=False, repr=False, compare=False)
     _command_range: tuple = field(init=False, repr=False, compare=False)
+    _spec: PlantSpec = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if not isinstance(self.valve, (FlowValve, Regulator)):
@@ -285,6 +291,28 @@ class Plant:
         object.__setattr__(self, 'muscles', muscles)
         object.__setattr__(self, '_layout', self._slices())
         object.__setattr__(self, '_command_range', self.valve.command_range())
+        object.__setattr__(self, '_spec', self._flattened())
+
+    def _flattened(self) -> PlantSpec:
+        """This plant as the compiled rates take it (:class:`sfm_core.plant_kernel.PlantSpec`)."""
+        load, valve = self.load, self.valve
+        if isinstance(load, JointLoad):
+            joint = load.joint
+            geometry = ((joint.flexor_length, joint.extensor_length),
+                        (-joint.pulley_radius, joint.pulley_radius))
+            motion = (True, load.inertia, load.damping, 0.0, 0.0, load.load_torque)
+        elif isinstance(load, HangingMass):
+            geometry = ((0.0,), (1.0,))
+            motion = (True, load.mass, load.damping, load.spring_stiffness,
+                      load.spring_length, load.mass * GRAVITY)
+        else:
+            geometry = ((0.0,), (1.0,))
+            motion = (False, 1.0, 0.0, 0.0, 0.0, 0.0)
+        time_constant = valve.time_constant if self.regulated else math.nan
+        return PlantSpec(tuple(m.constants for m in self.muscles), *geometry, *motion,
+                         self.regulated, *valve.conductance,
+                         valve.supply_pressure + self.ambient, time_constant, self.ambient,
+                         self.temperature, self.exponent)
 
     # -- the state vector's layout ----------------------------------------------------
     @property
@@ -317,10 +345,9 @@ class Plant:
 
     def lengths(self, position: float) -> tuple[tuple, tuple]:
         """The muscles' lengths [m] at ``position`` and their slopes dl_i/dx."""
-        if isinstance(self.load, JointLoad):
-            joint = self.load.joint
-            return joint.lengths(position), (-joint.pulley_radius, joint.pulley_radius)
-        return (position,), (1.0,)
+        spec = self._spec
+        return (tuple(offset + slope * position
+                      for offset, slope in zip(spec.offsets, spec.slopes)), spec.slopes)
 
     def state(self, pressures: Sequence[float], position: float | None = None,
               velocity: float = 0.0) -> np.ndarray:
@@ -417,66 +444,34 @@ class Plant:
             held.append(low if value < low else high if value > high else value)
         return tuple(held)
 
-    def rates(self, y: np.ndarray, commands) -> Rates:
+    def rates(self, y: np.ndarray, commands, angles: list | None = None) -> Rates:
         """dy/dt at the state ``y`` under ``commands`` (valve commands u or set-points [Pa]).
+
+        ``angles``: the chambers' last wall angles (a list, NaN for none), a warm start
+        for the model's solve, updated in place (:func:`sfm_core.plant_kernel.
+        chamber_point`); where not given, each solve is the full search.
 
         Raises
         ------
         LeftModel
             Where a muscle's state is beyond the model (the status says why).
         """
-        commands = self.held(commands)
         values = y.tolist() if isinstance(y, np.ndarray) else [float(v) for v in y]
-        dy, points, lengths, flows = self._rates(values, commands)
-        return Rates(np.array(dy), points, lengths, flows, commands)
+        return self._rates(values, self.held(commands), angles)
 
-    def _rates(self, values: list, commands: tuple) -> tuple[list, tuple, tuple, tuple]:
+    def _rates(self, values: list, commands: tuple, angles: list | None) -> Rates:
         """:meth:`rates` on a plain list of the state, with its commands held."""
-        _, regulated, x_index, v_index, drawn = self._layout
-        position, velocity = values[x_index], values[v_index]
-        lengths, slopes = self.lengths(position)
-        ambient, temperature, n = self.ambient, self.temperature, self.exponent
-        gas = AIR_GAS_CONSTANT * temperature
-        valve = self.valve
-        is_regulator = self.regulated
-        dy = [0.0] * len(values)
-        points, flows = [], []
-        for i, (muscle, length, slope) in enumerate(zip(self.muscles, lengths, slopes)):
-            p = values[i]
-            point = muscle_point(muscle, p, length)
-            if not math.isfinite(point.volume):
-                raise LeftModel(point.status, i)
-            absolute = p + ambient
-            if is_regulator:
-                output = values[regulated.start + i]
-                flow = mass_flow(valve.conductance, output + ambient, absolute, temperature)
-                dy[regulated.start + i] = (commands[i] - output) / valve.time_constant
-                drawing = flow if flow > 0.0 else 0.0
-            else:
-                flow = _flow_valve(valve, commands[i], absolute, ambient, temperature)
-                drawing = flow if commands[i] > 0.0 else 0.0
-            capacity = point.volume + n * absolute * point.volume_per_pressure
-            rate = n * (gas * flow - absolute * point.volume_per_length * slope
-                        * velocity) / capacity if capacity > 0.0 else math.nan
-            if not -math.inf < rate < math.inf:
-                # no volume to fill (a length of 1e-310 m), or none the rate fits in
-                raise LeftModel(Status.INVALID_INPUT, i)
-            dy[i] = rate
-            dy[drawn.start + i] = drawing
-            points.append(point)
-            flows.append(flow)
-        load = self.load
-        if isinstance(load, HangingMass):
-            dy[x_index] = velocity
-            dy[v_index] = GRAVITY - (points[0].pull + load.damping * velocity
-                                     + load.spring_stiffness
-                                     * (position - load.spring_length)) / load.mass
-        elif isinstance(load, JointLoad):
-            r = load.joint.pulley_radius
-            dy[x_index] = velocity
-            dy[v_index] = (r * (points[0].pull - points[1].pull) - load.damping * velocity
-                           + load.load_torque) / load.inertia
-        return dy, tuple(points), lengths, tuple(flows)
+        found: list = []
+        if angles is None:
+            angles = [math.nan] * self.chambers
+        dy, failed, code = plant_rates(self._spec, values, list(commands), angles, found)
+        if failed >= 0:
+            raise LeftModel(STATUS_OF_CODE[code], failed)
+        points = tuple(tuple.__new__(MusclePoint, (*point[1:7], STATUS_OF_CODE[point[0]]))
+                       for point in found)
+        lengths = self.lengths(values[self._layout[2]])[0]
+        return Rates(np.array(dy), points, lengths, tuple(point[7] for point in found),
+                     commands)
 
     def jacobian(self, y: np.ndarray, commands) -> np.ndarray:
         """d(dy/dt)/dy at ``y``: the model's own slopes, for the stiff solver.
@@ -527,17 +522,15 @@ class Plant:
     def _flow_slopes(self, command, chamber, upstream):
         """dq/dP of the chamber and of the regulator's output, by central differences."""
         h = 1e-6 * chamber
-        ambient, temperature = self.ambient, self.temperature
+        spec = self._spec
         if upstream is None:
-            def flow(p):
-                return _flow_valve(self.valve, command, p, ambient, temperature)
-            return (flow(chamber + h) - flow(chamber - h)) / (2 * h), 0.0
-        c = self.valve.conductance
-        out = upstream + ambient
-        return ((mass_flow(c, out, chamber + h, temperature)
-                 - mass_flow(c, out, chamber - h, temperature)) / (2 * h),
-                (mass_flow(c, out + h, chamber, temperature)
-                 - mass_flow(c, out - h, chamber, temperature)) / (2 * h))
+            return (valve_flow(spec, command, chamber + h, math.nan)
+                    - valve_flow(spec, command, chamber - h, math.nan)) / (2 * h), 0.0
+        out = upstream + self.ambient
+        return ((valve_flow(spec, command, chamber + h, out)
+                 - valve_flow(spec, command, chamber - h, out)) / (2 * h),
+                (valve_flow(spec, command, chamber, out + h)
+                 - valve_flow(spec, command, chamber, out - h)) / (2 * h))
 
     def step_limit(self, y: np.ndarray, commands) -> float:
         """The largest step [s] the fixed-step scheme may take at ``y``.
@@ -568,43 +561,31 @@ class Plant:
         """
         return self.advance(y, command, time, step)[0]
 
-    def advance(self, y, command, time: float, step: float,
-                start: Rates | None = None) -> tuple[np.ndarray, Rates]:
-        """:meth:`step`, and the :class:`Rates` at its start (what the plant does there).
+    def advance(self, y, command, time: float, step: float, start: Rates | None = None,
+                steps: int = 1, angles: list | None = None) -> tuple[np.ndarray, Rates]:
+        """``steps`` of :meth:`step` in a row, and the :class:`Rates` at their start.
 
-        ``start``: those rates, where the caller has them already.
+        ``start``: those rates, where the caller has them already; ``angles``: the warm
+        start of :meth:`rates`, carried through the stages.
         """
         held = self.held
-        half = 0.5 * step
-        # plain lists: on a state of a few numbers numpy's calls cost more than the sums
-        y0 = y.tolist()
+        if angles is None:
+            angles = [math.nan] * self.chambers
         if start is None:
-            first = held(command(time) if callable(command) else command)
-            k1, points, lengths, flows = self._rates(y0, first)
-        else:
-            first = start.commands
-            k1, points, lengths, flows = (start.rates.tolist(), start.points, start.lengths,
-                                          start.mass_flows)
+            start = self._rates(y.tolist(), held(command(time) if callable(command)
+                                                 else command), angles)
+        # the commands at each half step: a function's at its stages' times, else held
         if callable(command):
-            middle, last = held(command(time + half)), held(command(time + step))
+            half = 0.5 * step
+            commands = [list(start.commands)]
+            for sub in range(steps):
+                begin = time + sub * step
+                commands += [list(held(command(begin + half))),
+                             list(held(command(time + (sub + 1) * step)))]
         else:
-            middle = last = first
-        k2 = self._rates([a + half * b for a, b in zip(y0, k1)], middle)[0]
-        k3 = self._rates([a + half * b for a, b in zip(y0, k2)], middle)[0]
-        k4 = self._rates([a + step * b for a, b in zip(y0, k3)], last)[0]
-        sixth = step / 6.0
-        end = [a + sixth * (b1 + 2.0 * (b2 + b3) + b4)
-               for a, b1, b2, b3, b4 in zip(y0, k1, k2, k3, k4)]
-        return np.array(end), Rates(np.array(k1), points, lengths, flows, first)
-
-
-def _flow_valve(valve: FlowValve, command: float, chamber: float, ambient: float,
-                temperature: float) -> float:
-    """The flow valve's mass flow into the chamber at an absolute ``chamber`` pressure."""
-    c = valve.conductance
-    if command > 0.0:
-        return mass_flow(c._replace(sonic=c.sonic * command), valve.supply_pressure + ambient,
-                         chamber, temperature)
-    if command < 0.0:
-        return -mass_flow(c._replace(sonic=-c.sonic * command), chamber, ambient, temperature)
-    return 0.0
+            commands = [list(start.commands)] * (2 * steps + 1)
+        end, failed, code = rk4_steps(self._spec, y.tolist(), start.rates.tolist(), commands,
+                                      step, angles)
+        if failed >= 0:
+            raise LeftModel(STATUS_OF_CODE[code], failed)
+        return np.array(end), start

@@ -35,8 +35,9 @@ class TooStiff(LeftModel):
 
 #: The share of :meth:`Plant.step_limit` within which the fixed-step scheme steps.
 STABILITY_MARGIN = 0.9
-#: The least step the fixed-step scheme takes [s]: 1e4 steps a simulated second, about
-#: half a core at ~45 us a step here, the most a plant node keeps up with in real time.
+#: The least step the fixed-step scheme takes [s]: 1e4 steps a simulated second, 15 % of
+#: a core at ~15 us a step as mypyc builds the plant's kernel, 80 % as plain Python (a
+#: colcon build): the most a plant node keeps up with in real time there.
 MIN_STEP = 1e-4
 #: Intervals between checks of the stable step where no muscle changes its branch.
 RECHECK_INTERVALS = 20
@@ -71,6 +72,8 @@ class FixedStepper:
         self.steps = steps or 1
         self._branches = None
         self._since = 0
+        #: each chamber's last wall angle, from which its next solve starts
+        self.angles = [math.nan] * plant.chambers
 
     def advance(self, y: np.ndarray, command, time: float) -> tuple[np.ndarray, Rates]:
         """The state one interval after ``time`` [s], and the :class:`Rates` at its start.
@@ -82,18 +85,15 @@ class FixedStepper:
             step would be below ``MIN_STEP``.
         """
         plant = self.plant
-        start = plant.rates(y, command(time) if callable(command) else command)
+        start = plant.rates(y, command(time) if callable(command) else command, self.angles)
         if self.fixed is None:
             branches = tuple((p.status, p.volume_per_pressure == 0.0) for p in start.points)
             if branches != self._branches or self._since >= RECHECK_INTERVALS:
                 self.steps = self.stable_steps(y, start.commands)
                 self._branches, self._since = branches, 0
             self._since += 1
-        step = self.interval / self.steps
-        y, _ = plant.advance(y, command, time, step, start)
-        for sub in range(1, self.steps):
-            y = plant.step(y, command, time + sub * step, step)
-        return y, start
+        return plant.advance(y, command, time, self.interval / self.steps, start,
+                             self.steps, self.angles)
 
     def stable_steps(self, y: np.ndarray, commands) -> int:
         """The fewest equal steps of an interval from ``y`` within the stable bound.

@@ -24,12 +24,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-#: The density of the standard reference atmosphere, ISO 8778 [kg/m^3].
-REFERENCE_DENSITY = 1.185
-#: Its temperature [K].
-REFERENCE_TEMPERATURE = 293.15
-#: The pressure ratio above which the flow is laminar (linear in the difference).
-LAMINAR_RATIO = 0.999
+# the formula itself is the plant's compiled kernel's, which the plant calls on floats
+from .plant_kernel import (LAMINAR_RATIO, REFERENCE_DENSITY,  # noqa: F401 (this module's)
+                           REFERENCE_TEMPERATURE, iso_mass_flow)
 
 
 class Conductance(NamedTuple):
@@ -78,30 +75,8 @@ def mass_flow(valve: Conductance, upstream: float, downstream: float,
     higher (the flow runs back), 0 at equal pressures. ``temperature`` [K] is the air's
     on the side it comes from. NaN for pressures that are not finite and >= 0.
     """
-    if not (math.isfinite(upstream) and math.isfinite(downstream) and upstream >= 0.0
-            and downstream >= 0.0 and temperature > 0.0):
-        return math.nan
-    if downstream > upstream:
-        return -mass_flow(valve, downstream, upstream, temperature)
-    if upstream == 0.0:
-        return 0.0
-    choked = valve.sonic * REFERENCE_DENSITY * upstream * math.sqrt(
-        REFERENCE_TEMPERATURE / temperature)
-    ratio = downstream / upstream
-    if ratio > LAMINAR_RATIO:
-        # the formula's flow at the laminar ratio, falling linearly to 0 at equal pressures
-        return choked * _subsonic_share(valve, LAMINAR_RATIO) * (1.0 - ratio) / (
-            1.0 - LAMINAR_RATIO)
-    return choked * _subsonic_share(valve, ratio)
-
-
-def _subsonic_share(valve: Conductance, ratio: float) -> float:
-    """The share of the choked flow at a pressure ratio p2 / p1 in [0, 1]."""
-    b = valve.critical_ratio
-    if ratio <= b:
-        return 1.0
-    share = (ratio - b) / (1.0 - b)
-    return max(1.0 - share * share, 0.0) ** valve.subsonic_index
+    return iso_mass_flow(valve.sonic, valve.critical_ratio, valve.subsonic_index,
+                         float(upstream), float(downstream), float(temperature))
 
 
 def flow_valve_mass_flow(valve: Conductance, command: float, supply: float, chamber: float,

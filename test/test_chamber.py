@@ -9,6 +9,7 @@ from scipy.integrate import solve_ivp
 from sfm_core import Status, solve_force, stiffness
 from sfm_core.chamber import (AIR_GAS_CONSTANT, ROOM_TEMPERATURE, air_mass, muscle_point,
                               pressure_rate, volume_slopes)
+from sfm_core.plant_kernel import chamber_point
 from sfm_core.valves import (REFERENCE_DENSITY, REFERENCE_TEMPERATURE, conductance,
                              flow_valve_mass_flow, mass_flow)
 
@@ -94,6 +95,41 @@ def test_a_muscle_point_is_the_solve_its_stiffness_and_its_volume_on_every_branc
                    (Status.NO_PULL, False), (Status.FIBRE_LIMIT, False),
                    (Status.INVALID_INPUT, False)):
         assert branch in seen, branch
+
+
+@pytest.mark.parametrize('seed', range(2))
+def test_a_chamber_point_searched_from_a_nearby_angle_is_the_full_searchs(seed, prototype):
+    # the plant's stages start each solve from the last angle: the same status always,
+    # the same values to the search's tolerance, whatever the guess (far, past the
+    # branch, on the straight tube, NaN)
+    rng = np.random.default_rng(1300 + seed)
+    cases = [(prototype, p, l) for p, l in ((3e5, 0.095), (2e4, 0.101), (5e5, 0.1),
+                                            (2e5, 0.085), (1e5, 0.102))]
+    for _ in range(300):
+        muscle = draw_muscle(rng)
+        l0 = muscle.initial_length
+        cases.append((muscle, float(rng.uniform(0.0, 30.0)) * muscle.inflation_pressure,
+                      l0 * float(rng.uniform(0.6, 1.0 + 1.2 * muscle.max_fibre_strain))))
+    warmed = 0
+    for muscle, pressure, length in cases:
+        c = muscle.constants
+        cold = chamber_point(c, pressure, length, math.nan)
+        phi = cold[7] if math.isfinite(cold[7]) else 0.5
+        for guess in (phi * (1 + 1e-9), phi * (1 - 1e-4), phi * 1.05, 0.0, math.pi / 2,
+                      float(rng.uniform(0.0, math.pi / 2)), math.nan):
+            warm = chamber_point(c, pressure, length, guess)
+            assert warm[0] == cold[0], (pressure, length, guess)
+            if not math.isfinite(cold[4]):
+                assert all(math.isnan(v) for v in warm[1:]), (pressure, length, guess)
+                continue
+            warmed += warm != cold
+            # the pull nets the fibres' N T against p pi r_max^2: an angle's last bit
+            # moves N T by N Ef Af times ~1e-16
+            fibres = muscle.fibre_count * muscle.fibre_stiffness
+            assert warm[1] == pytest.approx(cold[1], rel=1e-9, abs=1e-13 * fibres)
+            assert warm[2] == pytest.approx(cold[2], rel=1e-7, abs=1e-13 * fibres / length)
+            np.testing.assert_allclose(warm[3:], cold[3:], rtol=1e-7, atol=0)
+    assert warmed > 100            # the warm search ran, and rounded its own way
 
 
 @pytest.mark.parametrize('pressure', [0.0, 5e-324, 5e3])

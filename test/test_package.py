@@ -114,10 +114,12 @@ def test_a_failing_mypyc_leaves_the_kernel_plain_python(monkeypatch):
     import types
     import warnings
     source = (ROOT / 'setup.py').read_text()
-    function = next(node for node in ast.parse(source).body
-                    if isinstance(node, ast.FunctionDef) and node.name == 'native_kernel')
+    # the function and the module list it compiles, without running setup()
+    nodes = [node for node in ast.parse(source).body
+             if isinstance(node, ast.FunctionDef) and node.name == 'native_kernel'
+             or isinstance(node, ast.Assign) and node.targets[0].id == 'KERNEL_MODULES']
     namespace = {'os': os, 'warnings': warnings}
-    exec(compile(ast.Module([function], []), 'setup.py', 'exec'), namespace)
+    exec(compile(ast.Module(nodes, []), 'setup.py', 'exec'), namespace)
 
     def old_mypycify(paths, opt_level='3'):
         return []

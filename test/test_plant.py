@@ -1,12 +1,14 @@
 """The plant in time: air kept, rest where the statics say, the feed-forward followed."""
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from sfm_core import Status, solve_force, solve_length
+from sfm_core import Status, plant_kernel, solve_force, solve_length
 from sfm_core.chamber import AIR_GAS_CONSTANT, muscle_point, taut_angle
 from sfm_core.feedforward import flow_feedforward, joint_flow_feedforward
 from sfm_core.joint import joint_forward, load_joint
@@ -381,6 +383,52 @@ def test_the_plant_node_stepping_random_settings_and_commands_stays_finite(seed)
         except LeftModel:
             outcomes['left'] += 1
     assert min(outcomes.values()) >= 3, outcomes
+
+
+def test_the_plain_and_the_mypyc_plant_kernel_agree():
+    # the same source as plain Python, whatever Python imported: over the node's
+    # declared settings, states about its start and commands across the valve's range
+    from sfm_core.parameter_file import PLANT_NODE_SETTINGS
+    source = Path(plant_kernel.__file__).with_name('plant_kernel.py')
+    spec = importlib.util.spec_from_file_location('sfm_core._plain_plant_kernel', source)
+    plain = importlib.util.module_from_spec(spec)
+    plain.__package__ = 'sfm_core'
+    spec.loader.exec_module(plain)
+    rng = np.random.default_rng(4300)
+    fixed = {'muscle_file', 'joint_file', 'joint_name', 'pressure_reference',
+             'input_timeout'}
+    compared = failed = 0
+    for _ in range(80):
+        values = {s.name: draw_setting(rng, s) for s in PLANT_NODE_SETTINGS
+                  if s.name not in fixed and rng.random() < 0.5}
+        try:
+            plant = started_plant(values)
+        except ValueError:
+            continue
+        state, _ = initial_state(plant, values)
+        low, high = plant.valve.command_range()
+        for _ in range(10):
+            y = (state * rng.uniform(0.9, 1.1, state.size)).tolist()
+            y[:plant.chambers] = rng.uniform(0.0, 6e5, plant.chambers).tolist()
+            commands = rng.uniform(low, high, plant.chambers).tolist()
+            outputs = []
+            for module in (plain, plant_kernel):
+                points = []
+                angles = [math.nan] * plant.chambers
+                dy, chamber, status = module.plant_rates(plant._spec, y, commands, angles,
+                                                         points)
+                stepped = module.rk4_steps(plant._spec, y, [], [commands] * 5, 1e-4, angles)
+                outputs.append((chamber, status, dy, points, stepped))
+            (chamber, status, dy, points, stepped), other = outputs
+            assert (chamber, status, stepped[1:]) == (other[0], other[1], other[4][1:])
+            failed += chamber >= 0
+            if chamber < 0:
+                np.testing.assert_allclose(other[2], dy, rtol=1e-12, atol=1e-300)
+                np.testing.assert_allclose(other[3], points, rtol=1e-12, atol=1e-300)
+            if stepped[1] < 0:
+                np.testing.assert_allclose(other[4][0], stepped[0], rtol=1e-12, atol=1e-300)
+            compared += 1
+    assert compared > 200 and 0 < failed < compared
 
 
 def test_a_load_too_light_for_the_fixed_step_ends_the_run_saying_so(prototype):

@@ -1,0 +1,353 @@
+"""The plant's rates and its Runge-Kutta step, written once on floats.
+
+Typed Python over :mod:`math`, compiled by mypyc with the solver kernel (setup.py) or
+run as it is: a simulated second at 1 kHz is thousands of evaluations of the rates of
+a state of a few numbers, where Python's calls around the model cost more than the
+model. :class:`sfm_core.plant.Plant` states the physics and validates its parts; it
+flattens them into a :class:`PlantSpec`, and every rate of the plant, the stiff
+solver's and the fixed-step scheme's, is :func:`plant_rates` of it.
+
+For each chamber i, with its muscle's length l_i = offset_i + slope_i x at the load's
+position x:
+
+* the muscle's pull, volume and their slopes at (p_i, l_i) (:func:`chamber_point`:
+  the model where it holds an equilibrium, the slack bridge of :mod:`sfm_core.chamber`
+  where the muscle is slack and shorter than l0);
+* the valve's ISO 6358-1 mass flow q_i (:func:`iso_mass_flow`): from the supply through
+  |u| C or to the exhaust (a flow valve), or from the regulator's output r_i, whose rate
+  is (set-point - r_i) / tau;
+* the pressure's polytropic rate (:func:`polytropic_rate`),
+  dp/dt = n (R T q - P dV/dl dl/dt) / (V + n P dV/dp).
+
+The load, where it moves, obeys M x'' = bias - sum_i slope_i F_i - c x' - k (x - x_k):
+a hanging mass (bias M g, slope 1) or the joint (bias the load torque, slopes -r, +r).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Final
+
+from .equilibrium import (curve_point, force_sensitivities, state_terms,
+                          straight_sensitivities, volume_sensitivities)
+from .kernel import (_INVALID_INPUT, _NAN, _NO_PULL, _OK, _SLACK, _STRAIN_LIMIT,
+                     _near_a_limit, _precheck, _taut_status, forward_kernel, warm_angle)
+from .params import ModelConstants
+
+#: The density of the standard reference atmosphere, ISO 8778 [kg/m^3].
+REFERENCE_DENSITY: Final = 1.185
+#: Its temperature [K].
+REFERENCE_TEMPERATURE: Final = 293.15
+#: The pressure ratio above which the flow is laminar (:mod:`sfm_core.valves`).
+LAMINAR_RATIO: Final = 0.999
+#: The specific gas constant of dry air [J/(kg K)].
+AIR_GAS_CONSTANT: Final = 287.058
+_HALF_PI: Final = 0.5 * math.pi
+#: A muscle point's values (:func:`chamber_point`).
+Point = tuple[int, float, float, float, float, float, float, float]
+
+
+# -- the chamber: the model's pull and volume, or the slack bridge ------------------
+
+def chamber_point(c: ModelConstants, pressure: float, length: float, guess: float) -> Point:
+    """What a chamber in time needs of the muscle at a gauge pressure [Pa] and length [m].
+
+    ``(status, pull [N], dpull/dl [N/m], dpull/dp [m^2], V [m^3], dV/dp [m^3/Pa],
+    dV/dl [m^2], phi [rad])``. The pull is F with its slopes where the muscle pulls (OK,
+    STRAIN_LIMIT), 0 with none where it does not (NO_PULL, SLACK). The volume is the
+    model's with its slopes: on the straight tube (phi = 0) the cylinder pi r0^2 l,
+    which the fibres or the caps hold at its length whatever the pressure; the slack
+    bridge's (:func:`slack_volume`) for a slack muscle shorter than l0. NaN values
+    beyond the model (the status says why).
+
+    ``guess``: the wall angle of a nearby state (the last solve's), or NaN. The angle is
+    then searched from it (:func:`sfm_core.kernel.warm_angle`, to the full search's
+    accuracy), where that proves the root and the state lies away from a status's
+    limit; by the full search (:func:`sfm_core.kernel.forward_kernel`) otherwise.
+    """
+    phi = _NAN
+    status = _INVALID_INPUT
+    force = volume = _NAN
+    if guess == guess and -math.inf < pressure < math.inf and _precheck(c, length) == _OK:
+        phi = warm_angle(c, pressure, length, guess)
+        if phi == phi:
+            fields = state_terms(c, pressure, length, phi)      # State's order
+            force, volume = fields[3], fields[7]
+            status = _taut_status(c, phi, fields[0], fields[2], force, fields[5], fields[6])
+            if not (status == _OK or status == _STRAIN_LIMIT or status == _NO_PULL) or (
+                    _near_a_limit(c, pressure, fields[2], force, fields[4], fields[5],
+                                  fields[6])):
+                phi = _NAN     # the full search decides these
+    if phi != phi:
+        values, status = forward_kernel(c, pressure, length)
+        force, phi, volume = values[0], values[4], values[11]
+    pulls = status == _OK or status == _STRAIN_LIMIT
+    if not (pulls or status == _NO_PULL or status == _SLACK):
+        return status, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN
+    cap_area = math.pi * c.end_cap_radius * c.end_cap_radius
+    if status == _SLACK:
+        if length >= c.initial_length:     # (a record of a pressure not finite is invalid)
+            return status, 0.0, 0.0, 0.0, cap_area * length, 0.0, cap_area, phi  # on its caps
+        bridge = slack_volume(c, pressure, length)
+        h = 1e-7 * length
+        if h == 0.0:       # a subnormal length, 1e-7 of which rounds to 0: the caps' tube
+            per_length = cap_area
+        else:
+            per_length = (slack_volume(c, pressure, length + h)[0]
+                          - slack_volume(c, pressure, length - h)[0]) / (2.0 * h)
+        return status, 0.0, 0.0, 0.0, bridge[0], bridge[1], per_length, _NAN
+    if phi == 0.0:
+        force_per_length, force_per_pressure = straight_sensitivities(c)
+        volume_per_pressure, volume_per_length = 0.0, cap_area
+    else:
+        force_per_length, force_per_pressure = force_sensitivities(c, pressure, length, phi)
+        volume_per_pressure, volume_per_length = volume_sensitivities(c, pressure, length,
+                                                                      phi)
+    if not pulls:
+        force, force_per_length, force_per_pressure = 0.0, 0.0, 0.0
+    return (status, force, force_per_length, force_per_pressure, volume,
+            volume_per_pressure, volume_per_length, phi)
+
+
+def taut_angle(c: ModelConstants, length: float) -> float:
+    """The wall's half-angle phi [rad] at which fibres of length l0 just tighten at ``length``.
+
+    The root of l phi / sin(phi) = l0 (eqs. 7, 8 with lf = l0), for 0 < length < l0;
+    by Newton's iteration from the series phi^2 / 6 = l0 / l - 1. pi / 2 where the
+    fibres are longer than the half circle's arc, l0 >= pi l / 2: they cannot tighten
+    in the model's domain, whose last barrel then ends the slack bridge.
+    """
+    ratio = c.initial_length / length
+    if ratio >= _HALF_PI:
+        return _HALF_PI
+    phi = min(math.sqrt(6.0 * (ratio - 1.0)), _HALF_PI)
+    for _ in range(50):
+        step = (phi - ratio * math.sin(phi)) / (1.0 - ratio * math.cos(phi))
+        phi -= step
+        if abs(step) <= 1e-15 * phi:
+            break
+    return phi
+
+
+def slack_volume(c: ModelConstants, pressure: float, length: float) -> tuple[float, float]:
+    """The slack bridge's volume [m^3] and its dV/dp [m^3/Pa] (:mod:`sfm_core.chamber`).
+
+    The cylinder pi r0^2 l up to the inflation pressure p*, then linear in the pressure
+    up to the barrel whose fibres just tighten (:func:`taut_angle`), at the pressure the
+    model's curve gives that barrel; that barrel's from there on.
+    """
+    cylinder = math.pi * c.end_cap_radius * c.end_cap_radius * length
+    start = c.inflation_pressure
+    if pressure <= start or length >= c.initial_length:
+        return cylinder, 0.0
+    phi = taut_angle(c, length)
+    taut_pressure = curve_point(c, length, phi, False).pressure
+    taut_volume = state_terms(c, taut_pressure, length, phi)[7]
+    if taut_pressure <= start:
+        return taut_volume, 0.0
+    per_pressure = (taut_volume - cylinder) / (taut_pressure - start)
+    if pressure >= taut_pressure:
+        return taut_volume, 0.0
+    return cylinder + per_pressure * (pressure - start), per_pressure
+
+
+# -- the air: the valve's flow and the pressure's rate -------------------------------
+
+def iso_mass_flow(sonic: float, critical_ratio: float, subsonic_index: float,
+                  upstream: float, downstream: float, temperature: float) -> float:
+    """The ISO 6358-1 mass flow [kg/s] from ``upstream`` to ``downstream`` [Pa, absolute].
+
+    Through the sonic conductance C [m^3/(s Pa)], critical ratio b and subsonic index m,
+    ``temperature`` [K] the air's on the side it comes from (:mod:`sfm_core.valves`):
+    negative where the downstream pressure is the higher, 0 at equal pressures, laminar
+    within 0.1 % of them. NaN for pressures that are not finite and >= 0.
+    """
+    if not (0.0 <= upstream < math.inf and 0.0 <= downstream < math.inf
+            and temperature > 0.0):
+        return _NAN
+    sign = 1.0
+    if downstream > upstream:
+        upstream, downstream, sign = downstream, upstream, -1.0
+    if upstream == 0.0:
+        return 0.0
+    choked = sonic * REFERENCE_DENSITY * upstream * math.sqrt(
+        REFERENCE_TEMPERATURE / temperature)
+    ratio = downstream / upstream
+    if ratio > LAMINAR_RATIO:
+        # the formula's flow at the laminar ratio, falling linearly to 0 at equal pressures
+        return sign * choked * _subsonic_share(critical_ratio, subsonic_index,
+                                               LAMINAR_RATIO) * (1.0 - ratio) / (
+            1.0 - LAMINAR_RATIO)
+    return sign * choked * _subsonic_share(critical_ratio, subsonic_index, ratio)
+
+
+def _subsonic_share(critical_ratio: float, subsonic_index: float, ratio: float) -> float:
+    """The share of the choked flow at a pressure ratio p2 / p1 in [0, 1]."""
+    if ratio <= critical_ratio:
+        return 1.0
+    share = (ratio - critical_ratio) / (1.0 - critical_ratio)
+    return max(1.0 - share * share, 0.0) ** subsonic_index
+
+
+def polytropic_rate(exponent: float, gas: float, mass_flow: float, absolute: float,
+                    volume: float, volume_per_pressure: float, volume_per_length: float,
+                    length_rate: float) -> float:
+    """dp/dt [Pa/s] of a chamber: n (R T q - P dV/dl dl/dt) / (V + n P dV/dp).
+
+    ``gas`` = R T [J/kg], ``mass_flow`` q [kg/s] in, ``absolute`` P [Pa], ``volume`` V
+    [m^3] and its slopes [m^3/Pa], [m^2], ``length_rate`` dl/dt [m/s]. NaN where the
+    capacity V + n P dV/dp is not above 0 (no volume to fill).
+    """
+    capacity = volume + exponent * absolute * volume_per_pressure
+    if not capacity > 0.0:
+        return _NAN
+    return exponent * (gas * mass_flow - absolute * volume_per_length * length_rate) / capacity
+
+
+# -- the plant ------------------------------------------------------------------------
+
+class PlantSpec:
+    """A plant flattened to floats, as :class:`sfm_core.plant.Plant` builds it (validated).
+
+    The state's layout: the chambers' gauge pressures, the regulators' outputs (where
+    ``regulated``), the load's position and velocity, the air each chamber drew.
+    Not to be changed once built.
+    """
+
+    def __init__(self, constants: tuple[ModelConstants, ...], offsets: tuple[float, ...],
+                 slopes: tuple[float, ...], moving: bool, inertia: float, damping: float,
+                 stiffness: float, rest_position: float, bias: float, regulated: bool,
+                 sonic: float, critical_ratio: float, subsonic_index: float,
+                 supply: float, time_constant: float, ambient: float, temperature: float,
+                 exponent: float) -> None:
+        self.constants = constants          # each muscle's ModelConstants
+        self.offsets = offsets              # l_i = offset_i + slope_i x  [m]
+        self.slopes = slopes                # dl_i/dx  [1] or [m/rad]
+        self.moving = moving                # False: the isometric muscle
+        self.inertia = inertia              # M [kg] or I [kg m^2]
+        self.damping = damping              # c [N s/m] or [N m s/rad]
+        self.stiffness = stiffness          # k [N/m] of a spring beside the muscle
+        self.rest_position = rest_position  # x_k [m], where it is relaxed
+        self.bias = bias                    # M g [N] or the load torque [N m]
+        self.regulated = regulated          # regulators (else flow valves)
+        self.sonic = sonic                  # C [m^3/(s Pa)] of the open valve
+        self.critical_ratio = critical_ratio
+        self.subsonic_index = subsonic_index
+        self.supply = supply                # the supply, absolute [Pa]
+        self.time_constant = time_constant  # the regulator's tau [s]
+        self.ambient = ambient              # the exhaust, absolute [Pa]
+        self.temperature = temperature      # T [K]
+        self.exponent = exponent            # the polytropic n
+        chambers = len(constants)
+        self.chambers = chambers
+        self.position_index = chambers * (2 if regulated else 1)
+        self.size = self.position_index + 2 + chambers
+
+
+def valve_flow(s: PlantSpec, command: float, chamber: float, output: float) -> float:
+    """The valve's mass flow [kg/s] into a chamber at the absolute pressure ``chamber`` [Pa].
+
+    A regulator's from its absolute ``output`` pressure [Pa] through its conductance (back
+    where the chamber is the higher); a flow valve's under its ``command`` u in [-1, 1],
+    from the supply through u C (u > 0) or to the exhaust through -u C (u < 0).
+    """
+    if s.regulated:
+        return iso_mass_flow(s.sonic, s.critical_ratio, s.subsonic_index, output, chamber,
+                             s.temperature)
+    if command > 0.0:
+        return iso_mass_flow(s.sonic * command, s.critical_ratio, s.subsonic_index,
+                             s.supply, chamber, s.temperature)
+    if command < 0.0:
+        return -iso_mass_flow(-s.sonic * command, s.critical_ratio, s.subsonic_index,
+                              chamber, s.ambient, s.temperature)
+    return 0.0
+
+
+def plant_rates(s: PlantSpec, y: list[float], commands: list[float], angles: list[float],
+                points: list[Point] | None) -> tuple[list[float], int, int]:
+    """dy/dt at the state ``y`` under ``commands`` held to the valve's range.
+
+    ``angles``: each chamber's last wall angle (NaN: none), a warm start for
+    :func:`chamber_point`, updated in place. ``points``, where given, gets each
+    chamber's :func:`chamber_point` with its mass flow [kg/s] appended in place of
+    the angle. Returns ``(dy, chamber, status)``: chamber -1 where the rates hold, else
+    the first chamber beyond the model and its status (dy then incomplete).
+    """
+    x_index = s.position_index
+    position, velocity = y[x_index], y[x_index + 1]
+    chambers = s.chambers
+    ambient, n = s.ambient, s.exponent
+    gas = AIR_GAS_CONSTANT * s.temperature
+    dy = [0.0] * s.size
+    drawn = x_index + 2
+    generalised = 0.0              # sum_i slope_i F_i: the muscles' pull on the load
+    for i in range(chambers):
+        p = y[i]
+        slope = s.slopes[i]
+        point = chamber_point(s.constants[i], p, s.offsets[i] + slope * position, angles[i])
+        volume = point[4]
+        if not -math.inf < volume < math.inf:
+            return dy, i, point[0]
+        angles[i] = point[7]
+        absolute = p + ambient
+        command = commands[i]
+        if s.regulated:
+            output = y[chambers + i]
+            flow = valve_flow(s, command, absolute, output + ambient)
+            dy[chambers + i] = (command - output) / s.time_constant
+            drawing = flow if flow > 0.0 else 0.0
+        else:
+            flow = valve_flow(s, command, absolute, _NAN)
+            drawing = flow if command > 0.0 else 0.0
+        rate = polytropic_rate(n, gas, flow, absolute, volume, point[5], point[6],
+                               slope * velocity)
+        if not -math.inf < rate < math.inf:
+            # no volume to fill (a length of 1e-310 m), or none the rate fits in
+            return dy, i, _INVALID_INPUT
+        dy[i] = rate
+        dy[drawn + i] = drawing
+        generalised += slope * point[1]
+        if points is not None:
+            points.append((point[0], point[1], point[2], point[3], volume, point[5],
+                           point[6], flow))
+    if s.moving:
+        dy[x_index] = velocity
+        dy[x_index + 1] = (s.bias - generalised - s.damping * velocity
+                           - s.stiffness * (position - s.rest_position)) / s.inertia
+    return dy, -1, _OK
+
+
+def rk4_steps(s: PlantSpec, y: list[float], first: list[float], commands: list[list[float]],
+              step: float, angles: list[float]) -> tuple[list[float], int, int]:
+    """The state after ``len(commands) // 2`` classical Runge-Kutta steps of ``step`` [s].
+
+    ``first``: dy/dt at ``y`` (the caller's, who has them), or empty. ``commands``
+    holds the commands at each half step, from the start to the end (2 per step + 1),
+    held to the valve's range. Returns ``(y, chamber, status)`` as :func:`plant_rates`
+    (chamber -1: all steps done; else y is where the last whole step ended).
+    """
+    half = 0.5 * step
+    sixth = step / 6.0
+    size = len(y)
+    k1 = first
+    for j in range(0, len(commands) - 1, 2):
+        if j > 0 or len(k1) == 0:
+            k1, failed, status = plant_rates(s, y, commands[j], angles, None)
+            if failed >= 0:
+                return y, failed, status
+        k2, failed, status = _stage(s, y, k1, half, commands[j + 1], angles)
+        if failed < 0:
+            k3, failed, status = _stage(s, y, k2, half, commands[j + 1], angles)
+        if failed < 0:
+            k4, failed, status = _stage(s, y, k3, step, commands[j + 2], angles)
+        if failed >= 0:
+            return y, failed, status
+        y = [y[k] + sixth * (k1[k] + 2.0 * (k2[k] + k3[k]) + k4[k]) for k in range(size)]
+    return y, -1, _OK
+
+
+def _stage(s: PlantSpec, y: list[float], rates: list[float], step: float,
+           commands: list[float], angles: list[float]) -> tuple[list[float], int, int]:
+    """:func:`plant_rates` at a Runge-Kutta stage, ``y + step * rates``."""
+    return plant_rates(s, [y[k] + step * rates[k] for k in range(len(y))], commands, angles,
+                       None)
