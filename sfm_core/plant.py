@@ -459,11 +459,19 @@ class Plant:
         values = y.tolist() if isinstance(y, np.ndarray) else [float(v) for v in y]
         return self._rates(values, self.held(commands), angles)
 
+    def _warm(self, angles: list | None) -> list:
+        """``angles`` checked (a list, one per chamber), or NaN for each: no warm start."""
+        if angles is None:
+            return [math.nan] * self.chambers
+        if not (isinstance(angles, list) and len(angles) == self.chambers):
+            raise ValueError(f'angles = {angles!r}: expected a list of {self.chambers} '
+                             'wall angles [rad] (NaN for none)')
+        return angles
+
     def _rates(self, values: list, commands: tuple, angles: list | None) -> Rates:
         """:meth:`rates` on a plain list of the state, with its commands held."""
         found: list = []
-        if angles is None:
-            angles = [math.nan] * self.chambers
+        angles = self._warm(angles)
         dy, failed, code = plant_rates(self._spec, values, list(commands), angles, found)
         if failed >= 0:
             raise LeftModel(STATUS_OF_CODE[code], failed)
@@ -567,10 +575,18 @@ class Plant:
 
         ``start``: those rates, where the caller has them already; ``angles``: the warm
         start of :meth:`rates`, carried through the stages.
+
+        Raises
+        ------
+        LeftModel
+            Where a stage's state is beyond the model.
+        ValueError
+            For ``steps`` not a whole number >= 1, or ``angles`` not one per chamber.
         """
         held = self.held
-        if angles is None:
-            angles = [math.nan] * self.chambers
+        if not (isinstance(steps, int) and steps >= 1):
+            raise ValueError(f'steps = {steps!r}: expected a whole number >= 1')
+        angles = self._warm(angles)
         if start is None:
             start = self._rates(y.tolist(), held(command(time) if callable(command)
                                                  else command), angles)

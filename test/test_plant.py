@@ -431,6 +431,33 @@ def test_the_plain_and_the_mypyc_plant_kernel_agree():
     assert compared > 200 and 0 < failed < compared
 
 
+def test_the_warm_started_steps_follow_the_full_searchs(prototype):
+    # the stepper starts each solve from the last angle; plain steps search afresh:
+    # 2 kg lifted off the straight tube onto the barrel and back, the same run to 1e-9
+    plant = Plant(Regulator(VALVE, 0.02), HangingMass(2.0, 20.0), prototype)
+    profile = step_profile(0.0, 2e5, 0.02)
+    warm = cold = plant.at_rest([0.0])
+    stepper = FixedStepper(plant, 1e-3, steps=2)
+    branches = set()
+    for index in range(150):
+        time = 1e-3 * index
+        command = (0.0,) if 40 <= index < 60 or index >= 100 else profile
+        warm, start = stepper.advance(warm, command, time)
+        cold = plant.advance(cold, command, time, 5e-4, steps=2)[0]
+        # the straight tube, or the barrel with the angle the next solve starts from
+        branches.add((start.points[0].volume_per_pressure == 0.0, stepper.angles[0] > 0.0))
+        np.testing.assert_allclose(warm, cold, rtol=1e-9, atol=1e-12)
+    assert {(True, False), (False, True)} <= branches
+
+
+@pytest.mark.parametrize('keywords', [{'steps': 0}, {'steps': 1.5}, {'angles': [0.1, 0.2]},
+                                      {'angles': (math.nan,)}])
+def test_steps_and_warm_angles_out_of_their_form_are_refused(prototype, keywords):
+    plant = Plant(Regulator(VALVE, 0.02), Isometric(0.095), prototype)
+    with pytest.raises(ValueError, match=next(iter(keywords))):
+        plant.advance(plant.at_rest([1e5]), (1e5,), 0.0, 1e-3, **keywords)
+
+
 def test_a_load_too_light_for_the_fixed_step_ends_the_run_saying_so(prototype):
     plant = Plant(Regulator(VALVE, 0.02), HangingMass(1e-6), prototype)
     trace = simulate(plant, step_profile(0.0, 1e5, 0.0), 0.1, method='fixed')
