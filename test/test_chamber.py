@@ -9,6 +9,8 @@ from scipy.integrate import solve_ivp
 from sfm_core import Status, solve_force, stiffness
 from sfm_core.chamber import (AIR_GAS_CONSTANT, ROOM_TEMPERATURE, air_mass, muscle_point,
                               pressure_rate, volume_slopes)
+from sfm_core.equilibrium import curve_point
+from sfm_core.kernel import warm_angle
 from sfm_core.plant_kernel import chamber_point
 from sfm_core.valves import (REFERENCE_DENSITY, REFERENCE_TEMPERATURE, conductance,
                              flow_valve_mass_flow, mass_flow)
@@ -110,6 +112,11 @@ def test_a_chamber_point_searched_from_a_nearby_angle_is_the_full_searchs(seed, 
         l0 = muscle.initial_length
         cases.append((muscle, float(rng.uniform(0.0, 30.0)) * muscle.inflation_pressure,
                       l0 * float(rng.uniform(0.6, 1.0 + 1.2 * muscle.max_fibre_strain))))
+        # and on the barrel: the pressure of an angle of the curve
+        length = l0 * float(rng.uniform(0.8, 1.0 + 0.1 * muscle.max_fibre_strain))
+        phi = float(rng.uniform(math.sqrt(6.0 * max(1.0 - length / l0, 0.0)) + 1e-3, 1.5))
+        cases.append((muscle, curve_point(muscle.constants, length, phi, False).pressure,
+                      length))
     warmed = 0
     for muscle, pressure, length in cases:
         c = muscle.constants
@@ -122,14 +129,15 @@ def test_a_chamber_point_searched_from_a_nearby_angle_is_the_full_searchs(seed, 
             if not math.isfinite(cold[4]):
                 assert all(math.isnan(v) for v in warm[1:]), (pressure, length, guess)
                 continue
-            warmed += warm != cold
+            # a guess the warm search proves its root from (else the full search ran)
+            warmed += math.isfinite(warm_angle(c, pressure, length, guess))
             # the pull nets the fibres' N T against p pi r_max^2: an angle's last bit
             # moves N T by N Ef Af times ~1e-16
             fibres = muscle.fibre_count * muscle.fibre_stiffness
             assert warm[1] == pytest.approx(cold[1], rel=1e-9, abs=1e-13 * fibres)
             assert warm[2] == pytest.approx(cold[2], rel=1e-7, abs=1e-13 * fibres / length)
             np.testing.assert_allclose(warm[3:], cold[3:], rtol=1e-7, atol=0)
-    assert warmed > 100            # the warm search ran, and rounded its own way
+    assert warmed > 300            # the warm search ran
 
 
 @pytest.mark.parametrize('pressure', [0.0, 5e-324, 5e3])
