@@ -48,7 +48,7 @@ from .chamber import (AIR_GAS_CONSTANT, AMBIENT_PRESSURE, DEFAULT_EXPONENT, ROOM
                       MusclePoint)
 from .joint import JointParameters
 from .params import MuscleParameters
-from .plant_kernel import PlantSpec, plant_rates, rk4_steps, valve_flow
+from .plant_kernel import PlantSpec, plant_rates, polytropic_rate, rk4_steps, valve_flow
 from .results import STATUS_OF_CODE, Status
 from .valves import Conductance, conductance
 
@@ -490,41 +490,35 @@ class Plant:
         base = self.rates(y, commands)
         commands = base.commands
         pressure, regulated, x_index, v_index, _ = self._layout
-        _, slopes = self.lengths(float(y[x_index]))
-        ambient, n = self.ambient, self.exponent
+        spec, n = self._spec, self.exponent
         gas = AIR_GAS_CONSTANT * self.temperature
         jac = np.zeros((len(y), len(y)))
-        force_rows = []
         for i, point in enumerate(base.points):
-            p = float(y[pressure][i])
-            absolute = p + ambient
-            capacity = point.volume + n * absolute * point.volume_per_pressure
+            absolute = float(y[pressure][i]) + self.ambient
             upstream = float(y[regulated][i]) if self.regulated else None
             per_chamber, per_output = self._flow_slopes(commands[i], absolute, upstream)
-            jac[i, i] = n * gas * per_chamber / capacity
+            # the pressure's rate is linear in the flow and in dl/dt (= slope_i v): its
+            # slopes are its values at a unit of each
+            chamber = (absolute, point.volume, point.volume_per_pressure,
+                       point.volume_per_length)
+            jac[i, i] = polytropic_rate(n, gas, per_chamber, *chamber, 0.0)
             if self.regulated:
-                jac[i, regulated.start + i] = n * gas * per_output / capacity
+                jac[i, regulated.start + i] = polytropic_rate(n, gas, per_output, *chamber, 0.0)
                 jac[regulated.start + i, regulated.start + i] = -1.0 / self.valve.time_constant
-            jac[i, v_index] = -n * absolute * point.volume_per_length * slopes[i] / capacity
+            jac[i, v_index] = polytropic_rate(n, gas, 0.0, *chamber, spec.slopes[i])
             if not np.all(np.isfinite(jac[i])):
                 # a chamber of a volume too small for its slopes (1e-310 m long)
                 raise LeftModel(Status.INVALID_INPUT, i)
-            force_rows.append((point.pull_per_pressure, point.pull_per_length))
-        load = self.load
-        if isinstance(load, HangingMass):
+        if spec.moving:
+            # the load's law of :mod:`sfm_core.plant_kernel`: I v' = bias - sum_i slope_i
+            # F_i(p_i, offset_i + slope_i x) - c v - k (x - x_k)
             jac[x_index, v_index] = 1.0
-            jac[v_index, 0] = -force_rows[0][0] / load.mass
-            jac[v_index, x_index] = -(force_rows[0][1] + load.spring_stiffness) / load.mass
-            jac[v_index, v_index] = -load.damping / load.mass
-        elif isinstance(load, JointLoad):
-            r = load.joint.pulley_radius
-            jac[x_index, v_index] = 1.0
-            jac[v_index, 0] = r * force_rows[0][0] / load.inertia
-            jac[v_index, 1] = -r * force_rows[1][0] / load.inertia
-            # dl1/dtheta = -r, dl2/dtheta = +r
-            jac[v_index, x_index] = -r * r * (force_rows[0][1] + force_rows[1][1]) / (
-                load.inertia)
-            jac[v_index, v_index] = -load.damping / load.inertia
+            per_position = spec.stiffness
+            for i, (point, slope) in enumerate(zip(base.points, spec.slopes)):
+                jac[v_index, i] = -slope * point.pull_per_pressure / spec.inertia
+                per_position += slope * slope * point.pull_per_length
+            jac[v_index, x_index] = -per_position / spec.inertia
+            jac[v_index, v_index] = -spec.damping / spec.inertia
         return jac
 
     def _flow_slopes(self, command, chamber, upstream):

@@ -458,6 +458,48 @@ def test_steps_and_warm_angles_out_of_their_form_are_refused(prototype, keywords
         plant.advance(plant.at_rest([1e5]), (1e5,), 0.0, 1e-3, **keywords)
 
 
+@pytest.mark.parametrize('case', ['mass on the barrel', 'mass on the straight tube',
+                                  'joint', 'flow valve, isometric'])
+def test_the_jacobian_is_the_rates_slopes(prototype, case):
+    # exact in the load's rows and in the columns the rates are linear in (the
+    # velocity, a regulator's output); the pressures' own slopes are first order only
+    regulator = Regulator(VALVE, 0.02)
+    if case == 'joint':
+        plant = Plant(regulator, JointLoad(load_joint(), 2e-4, 0.02, 1.0))
+        y = plant.state([1.5e5, 2.5e5], 0.1, 0.3)
+        commands = (2e5, 2e5)
+    elif case == 'flow valve, isometric':
+        plant = Plant(FlowValve(VALVE), Isometric(0.095), prototype)
+        y, commands = plant.state([2e5]), (0.4,)
+    else:
+        plant = Plant(regulator, HangingMass(2.0, 20.0, 300.0, 0.05), prototype)
+        pressure = 1e5 if case == 'mass on the barrel' else 0.0
+        y = plant.at_rest([pressure])
+        y[plant._layout[1]] = pressure + 1e4      # the regulator's output on its way up
+        y[plant._layout[3]] = 0.01
+        commands = (pressure + 2e4,)
+    jac = plant.jacobian(y, commands)
+    differences = np.empty_like(jac)
+    for column in range(len(y)):
+        h = 1e-7 * max(abs(y[column]), 1e-3 if column >= plant.chambers else 1e3)
+        up, down = y.copy(), y.copy()
+        up[column] += h
+        down[column] -= h
+        differences[:, column] = (plant.rates(up, commands).rates
+                                  - plant.rates(down, commands).rates) / (2 * h)
+    _, regulated, x_index, v_index, _ = plant._layout
+    exact = [(v_index, column) for column in range(len(y))]
+    exact += [(row, v_index) for row in range(plant.chambers)] + [(x_index, v_index)]
+    exact += [(i, regulated.start + i) for i in range(plant.chambers) if plant.regulated]
+    for row, column in exact:
+        scale = np.max(np.abs(differences[row])) + 1e-300
+        assert jac[row, column] == pytest.approx(differences[row, column], rel=1e-5,
+                                                 abs=1e-7 * scale), (row, column)
+    # the pressures move the load, except where it is held
+    moving = not isinstance(plant.load, Isometric)
+    assert bool(np.all(jac[v_index, :plant.chambers] != 0.0)) is moving
+
+
 def test_a_load_too_light_for_the_fixed_step_ends_the_run_saying_so(prototype):
     plant = Plant(Regulator(VALVE, 0.02), HangingMass(1e-6), prototype)
     trace = simulate(plant, step_profile(0.0, 1e5, 0.0), 0.1, method='fixed')
