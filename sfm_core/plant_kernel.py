@@ -254,12 +254,24 @@ def valve_flow(s: PlantSpec, command: float, chamber: float, output: float) -> f
     if s.regulated:
         return iso_mass_flow(s.sonic, s.critical_ratio, s.subsonic_index, output, chamber,
                              s.temperature)
+    return proportional_flow(s.sonic, s.critical_ratio, s.subsonic_index, command, s.supply,
+                             chamber, s.ambient, s.temperature)
+
+
+def proportional_flow(sonic: float, critical_ratio: float, subsonic_index: float,
+                      command: float, supply: float, chamber: float, exhaust: float,
+                      temperature: float) -> float:
+    """A proportional flow valve's mass flow [kg/s] into the chamber, absolute pressures [Pa].
+
+    Under its command u in [-1, 1]: from the supply through u C (u > 0), to the exhaust
+    through -u C (u < 0), none at 0 (:func:`sfm_core.valves.flow_valve_mass_flow`).
+    """
     if command > 0.0:
-        return iso_mass_flow(s.sonic * command, s.critical_ratio, s.subsonic_index,
-                             s.supply, chamber, s.temperature)
+        return iso_mass_flow(sonic * command, critical_ratio, subsonic_index, supply,
+                             chamber, temperature)
     if command < 0.0:
-        return -iso_mass_flow(-s.sonic * command, s.critical_ratio, s.subsonic_index,
-                              chamber, s.ambient, s.temperature)
+        return -iso_mass_flow(-sonic * command, critical_ratio, subsonic_index, chamber,
+                              exhaust, temperature)
     return 0.0
 
 

@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 # the formula itself is the plant's compiled kernel's, which the plant calls on floats
 from .plant_kernel import (LAMINAR_RATIO, REFERENCE_DENSITY,  # noqa: F401 (this module's)
-                           REFERENCE_TEMPERATURE, iso_mass_flow)
+                           REFERENCE_TEMPERATURE, iso_mass_flow, proportional_flow)
 
 
 class Conductance(NamedTuple):
@@ -89,12 +89,9 @@ def flow_valve_mass_flow(valve: Conductance, command: float, supply: float, cham
     """
     if not -1.0 <= command <= 1.0:
         return math.nan
-    opened = valve._replace(sonic=valve.sonic * abs(command))
-    if command > 0.0:
-        return mass_flow(opened, supply, chamber, temperature)
-    if command < 0.0:
-        return -mass_flow(opened, chamber, exhaust, temperature)
-    return 0.0
+    return proportional_flow(valve.sonic, valve.critical_ratio, valve.subsonic_index,
+                             float(command), float(supply), float(chamber), float(exhaust),
+                             float(temperature))
 
 
 class FlowCommand(NamedTuple):
