@@ -289,9 +289,9 @@ class Plant:
         checked('exponent', self.exponent, '', low=1.0, strict=False, high=1.4)
         checked('ambient', self.ambient, 'Pa')
         object.__setattr__(self, 'muscles', muscles)
-        object.__setattr__(self, '_layout', self._slices())
         object.__setattr__(self, '_command_range', self.valve.command_range())
         object.__setattr__(self, '_spec', self._flattened())
+        object.__setattr__(self, '_layout', self._slices())
 
     def _flattened(self) -> PlantSpec:
         """This plant as the compiled rates take it (:class:`sfm_core.plant_kernel.PlantSpec`)."""
@@ -326,9 +326,9 @@ class Plant:
         return isinstance(self.valve, Regulator)
 
     def _slices(self):
-        k = self.chambers
-        r = k if self.regulated else 0
-        return slice(0, k), slice(k, k + r), k + r, k + r + 1, slice(k + r + 2, 2 * k + r + 2)
+        """The state's parts as the compiled rates lay them out (:class:`PlantSpec`)."""
+        k, x = self.chambers, self._spec.position_index
+        return slice(0, k), slice(k, x), x, x + 1, slice(x + 2, self._spec.size)
 
     @property
     def size(self) -> int:
