@@ -1,9 +1,10 @@
 """Calibration from the rig's own recording: MCAP bags in, parameters with held-out errors out.
 
-The recordings are written here with mcap_ros2's writer and the real ROS 2 message
-definitions, from a simulated rig (:mod:`sfm_core.plant`): a pressure staircase up and
-down on a hidden muscle off the prototype by up to 20 % in E s and Ef Af, lifting a mass
-against a spring, sampled at 1 kHz for 60 s, with 1 % noise on the load cell's force.
+The recordings are written here by :func:`write_recording` (its CDR bytes held to
+mcap_ros2's encoder) with the real ROS 2 message definitions, from a simulated rig
+(:mod:`sfm_core.plant`): a pressure staircase up and down on a hidden muscle off the
+prototype by up to 20 % in E s and Ef Af, lifting a mass against a spring, sampled at 1 kHz
+for 60 s, with 1 % noise on the load cell's force.
 """
 
 import functools
@@ -19,9 +20,9 @@ from sfm_core.cli import main
 from sfm_core.design import (Measurements, calibrate, error_figures, held_out_error,
                              pressure_levels)
 from sfm_core.design import recording
-from sfm_core.design.recording import (FLOAT_TYPE, PRESSURE_TYPE, WRENCH_TYPE,
-                                       RecordingOptions, quasi_static_windows, read_series,
-                                       read_windows, write_recording)
+from sfm_core.design.recording import (FLOAT_TYPE, MESSAGE_DEFINITIONS, PRESSURE_TYPE,
+                                       WRENCH_TYPE, RecordingOptions, quasi_static_windows,
+                                       read_series, read_windows, write_recording)
 from sfm_core.plant import HangingMass, Plant, Regulator, conductance, simulate
 from sfm_core.plant.simulation import Profile
 from sfm_core.solve import solve_force
@@ -188,6 +189,51 @@ def test_the_reader_gives_back_what_was_written(tmp_path):
         np.testing.assert_allclose(series.pressure, pressure, rtol=1e-12)
         np.testing.assert_array_equal(series.length, length)
         np.testing.assert_array_equal(series.force, force)
+
+
+def test_the_written_bytes_are_mcap_ros2s_encoding_of_the_same_messages(tmp_path):
+    # write_recording packs the CDR itself (its three types are a header and float64s);
+    # mcap_ros2's generic encoder, from the same definitions, is the reference
+    from mcap.reader import make_reader
+    from mcap_ros2.writer import Writer
+
+    rng = np.random.default_rng(5)
+    time = np.sort(rng.uniform(0, 3, 40))
+    pressure, length, force = rng.uniform(-9e4, 5e5, (3, 40))
+    for options, kind in ((RecordingOptions(), FLOAT_TYPE),
+                          (RecordingOptions(force_axis='-y', pressure_reference='gauge'),
+                           WRENCH_TYPE)):
+        ours, theirs = tmp_path / 'ours.mcap', tmp_path / 'theirs.mcap'
+        write_recording(ours, time, pressure, length, force, options, kind)
+        reading = pressure + (options.ambient_pressure
+                              if options.pressure_reference == 'absolute' else 0.0)
+        with open(theirs, 'wb') as stream:
+            writer = Writer(stream)
+            kinds = {'pressure': PRESSURE_TYPE, 'length': FLOAT_TYPE, 'force': kind}
+            schemas = {role: writer.register_msgdef(kinds[role],
+                                                    MESSAGE_DEFINITIONS[kinds[role]])
+                       for role in kinds}
+            for k, stamp in enumerate((1_700_000_000 * 10**9
+                                       + np.round(time * 1e9).astype(np.int64)).tolist()):
+                header = {'stamp': {'sec': stamp // 10**9, 'nanosec': stamp % 10**9},
+                          'frame_id': 'muscle'}
+                wrench = {'force': {'x': 0.0, 'y': -force[k], 'z': 0.0},
+                          'torque': {'x': 0.0, 'y': 0.0, 'z': 0.0}}
+                fields = {'pressure': {'header': header, 'fluid_pressure': reading[k],
+                                       'variance': 0.0},
+                          'length': {'data': length[k]},
+                          'force': {'data': force[k]} if kind == FLOAT_TYPE
+                          else {'header': header, 'wrench': wrench}}
+                for role, topic in options.topics().items():
+                    writer.write_message(topic, schemas[role], fields[role], log_time=stamp,
+                                         publish_time=stamp)
+            writer.finish()
+
+        def messages(path):
+            with open(path, 'rb') as stream:
+                return [(channel.topic, schema.name, message.log_time, message.data)
+                        for schema, channel, message in make_reader(stream).iter_messages()]
+        assert messages(ours) == messages(theirs) and len(messages(ours)) == 120
 
 
 def test_a_wrench_read_along_another_axis_is_not_the_force(tmp_path):

@@ -9,8 +9,10 @@ below thresholds for a stated time), makes each window one static point with its
 and labels it inflation or deflation (the rubber's hysteresis keeps the two apart).
 
 The three message types are decoded here from their CDR bytes (their layout is fixed by
-the ROS 2 definitions below), which is faster than ``mcap_ros2``'s generic decoder;
-``mcap`` itself reads the file. SI units; times are the recorder's log times [s].
+the ROS 2 definitions below), which is faster than ``mcap_ros2``'s generic decoder, and
+encoded here for :func:`write_recording` (the same bytes as ``mcap_ros2``'s encoder);
+``mcap`` itself reads and writes the file. SI units; times are the recorder's log times
+[s].
 """
 
 from __future__ import annotations
@@ -659,8 +661,6 @@ def write_recording(path: str | Path, time, pressure, length, force,
     int
         The messages written.
     """
-    from mcap_ros2.writer import Writer
-
     if force_type not in TOPIC_TYPES['force']:
         raise ValueError(f'force_type = {force_type!r}: expected one of '
                          f'{", ".join(TOPIC_TYPES["force"])}')
@@ -670,35 +670,48 @@ def write_recording(path: str | Path, time, pressure, length, force,
     sign = -1.0 if options.force_axis.startswith('-') else 1.0
     kinds = {'pressure': PRESSURE_TYPE, 'length': FLOAT_TYPE, 'force': force_type}
     names = options.topics()
-    axis = options.force_axis[-1]
-
-    def message(role: str, k: int, header: dict) -> dict:
-        """Sample ``k`` of ``role`` as its message's fields."""
-        if role == 'pressure':
-            return {'header': header, 'fluid_pressure': float(reading[k]), 'variance': 0.0}
-        if role == 'length':
-            return {'data': float(length[k])}
-        if force_type == FLOAT_TYPE:
-            return {'data': float(force[k])}
-        return {'header': header, 'wrench': {
-            'force': {a: sign * float(force[k]) if a == axis else 0.0 for a in 'xyz'},
-            'torque': {'x': 0.0, 'y': 0.0, 'z': 0.0}}}
-
-    count = 0
-    with open(path, 'wb') as stream:
-        writer = Writer(stream)
-        schemas = {role: writer.register_msgdef(kinds[role], MESSAGE_DEFINITIONS[kinds[role]])
-                   for role in topics}
-        stamps = start_ns + np.round(time * 1e9).astype(np.int64)
+    wrench = np.zeros((time.size, 6))
+    if force_type == WRENCH_TYPE:
+        wrench[:, 'xyz'.index(options.force_axis[-1])] = sign * np.asarray(force, dtype=float)
+    values = {'pressure': np.column_stack([reading, np.zeros(time.size)]),
+              'length': np.asarray(length, dtype=float).reshape(-1, 1),
+              'force': wrench if force_type == WRENCH_TYPE
+              else np.asarray(force, dtype=float).reshape(-1, 1)}
+    stamps = start_ns + np.round(time * 1e9).astype(np.int64)
+    recorder = RawRecorder(path)
+    try:
         for k, stamp in enumerate(stamps.tolist()):
-            header = {'stamp': {'sec': stamp // 10**9, 'nanosec': stamp % 10**9},
-                      'frame_id': 'muscle'}
+            header = _cdr_header(stamp // 10**9, stamp % 10**9, 'muscle')
             for role in topics:
-                writer.write_message(names[role], schemas[role], message(role, k, header),
-                                     log_time=stamp, publish_time=stamp)
-                count += 1
-        writer.finish()
-    return count
+                kind = kinds[role]
+                recorder.add(names[role], kind, _cdr_message(kind, header, values[role][k]),
+                             stamp)
+    finally:
+        recorder.close()
+    return recorder.messages
+
+
+#: CDR's encapsulation header: plain CDR, little endian (what rclpy serializes).
+_CDR_LITTLE_ENDIAN = b'\x00\x01\x00\x00'
+
+
+def _cdr_header(sec: int, nanosec: int, frame_id: str) -> bytes:
+    """A std_msgs/Header's CDR bytes, padded to the 8-byte alignment of a float64 after it."""
+    text = frame_id.encode() + b'\x00'
+    body = struct.pack('<iII', sec, nanosec, len(text)) + text
+    return body + b'\x00' * (-len(body) % 8)
+
+
+def _cdr_message(kind: str, header: bytes, values: np.ndarray) -> bytes:
+    """The CDR bytes of a message of ``kind`` with ``header`` and its float64 ``values``.
+
+    The three types written are a header (or none, for Float64) followed by float64
+    fields only, so their layout is the header's bytes and the values packed after it.
+    """
+    doubles = struct.pack(f'<{values.size}d', *values.tolist())
+    if kind == FLOAT_TYPE:
+        return _CDR_LITTLE_ENDIAN + doubles
+    return _CDR_LITTLE_ENDIAN + header + doubles
 
 
 class RawRecorder:
