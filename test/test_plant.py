@@ -552,3 +552,21 @@ def test_the_joint_follows_its_flow_valves_feed_forward(method):
     assert np.sqrt(np.mean((torque - ff.torque) ** 2)) <= 0.01 * np.sqrt(np.mean(
         ff.torque ** 2))
     assert np.max(np.abs(trace.position - angle)) <= 1e-3 * 0.1
+
+
+def test_held_takes_every_form_of_commands_alike_and_refuses_a_wrong_count():
+    # a list of Python floats takes a short way past numpy: the same answers, the same
+    # refusals as an array, numpy floats or one number for every chamber
+    plant = Plant(Regulator(VALVE, 0.02), JointLoad(load_joint(), 2e-4, 0.02, 1.0))
+    top = plant.held(1e9)[0]
+    for commands in ([2e5, 7e9], (2e5, 7e9), np.array([2e5, 7e9]),
+                     [np.float64(2e5), np.float64(7e9)], [[2e5], [7e9]]):
+        assert plant.held(commands) == (2e5, top)
+    assert plant.held([-1.0]) == plant.held(-1.0) == plant.held(np.array([-1.0])) \
+        == (plant.held(-1e9)[0],) * 2
+    for wrong in ([], [1e5, 1e5, 1e5], (1e5,) * 3, np.zeros(0)):
+        with pytest.raises(ValueError, match=f'commands: expected 2, got {len(wrong)}'):
+            plant.held(wrong)
+    for bad in ([math.nan, 1e5], (1e5, math.inf)):
+        with pytest.raises(ValueError, match='expected a finite number'):
+            plant.held(bad)

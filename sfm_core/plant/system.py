@@ -530,7 +530,12 @@ class Plant:
         if isinstance(commands, (int, float)):
             values = (float(commands),) * chambers
         else:
-            values = tuple(float(v) for v in np.ravel(commands))
+            if type(commands) in (list, tuple) and all(type(v) is float for v in commands):
+                # a profile's commands, at every stage of every step: numpy's ravel of
+                # a list is a third of this method's time
+                values = tuple(commands)
+            else:
+                values = tuple(float(v) for v in np.ravel(commands))
             if len(values) == 1:
                 values *= chambers
             elif len(values) != chambers:
