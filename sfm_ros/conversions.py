@@ -76,9 +76,14 @@ def requested_length(value: float, latest: Reading | None) -> Reading:
 
 
 def pressure_message(gauge: float, reference: str, ambient: float,
-                     stamp: Time) -> FluidPressure:
-    """A FluidPressure command [Pa] in ``reference`` for a gauge pressure [Pa]."""
-    message = FluidPressure()
+                     stamp: Time, message: FluidPressure | None = None) -> FluidPressure:
+    """A FluidPressure command [Pa] in ``reference`` for a gauge pressure [Pa].
+
+    ``message``: one to fill (a node's own, kept for its 1 kHz commands: publishing
+    copies it out, so it can be filled again for the next), else a new one.
+    """
+    if message is None:
+        message = FluidPressure()
     message.header.stamp = stamp
     message.fluid_pressure = gauge + ambient if reference == 'absolute' else gauge
     message.variance = 0.0

@@ -69,6 +69,8 @@ class JointNode(ModelNode):
         self._stiffness_pub = self.create_publisher(Float64, 'stiffness', OUTPUT_QOS)
         self._command_pubs = {m: self.create_publisher(FluidPressure, f'{m}/pressure_command',
                                                        OUTPUT_QOS) for m in MUSCLES}
+        # filled for each target's commands (publishing copies them out)
+        self._commands = {m: FluidPressure() for m in MUSCLES}
         guarded = self.guarded
         self.create_subscription(JointState, 'joint_states', guarded(self._on_joint_states),
                                  SENSOR_QOS)
@@ -173,7 +175,7 @@ class JointNode(ModelNode):
 
     def _input_arrived(self, name: str) -> None:
         """With all three inputs known: torque and stiffness, where they are defined."""
-        self._times[name] = self.get_clock().now()
+        now = self._times[name] = self.get_clock().now()
         if self._angle is None or len(self._pressures) < len(MUSCLES):
             return
         readings = (self._angle, *(self._pressures[m] for m in MUSCLES))
@@ -187,34 +189,44 @@ class JointNode(ModelNode):
         if state.status in (Status.OK, Status.STRAIN_LIMIT):
             self._torque_pub.publish(Float64(data=state.torque))
             self._stiffness_pub.publish(Float64(data=state.stiffness))
-            joint_state = JointState(name=[self._settings['joint_name']],
-                                     position=[state.angle], velocity=[self._velocity],
-                                     effort=[state.torque])
-            joint_state.header.stamp = self.get_clock().now().to_msg()
-            self._state_pub.publish(joint_state)
+            # the contract's state only for a subscriber (JointStateTopicSystem): built
+            # and published, it was a third of a pressure's callback with nobody there
+            if self._state_pub.get_subscription_count():
+                joint_state = JointState(name=[self._settings['joint_name']],
+                                         position=[state.angle], velocity=[self._velocity],
+                                         effort=[state.torque])
+                joint_state.header.stamp = now.to_msg()
+                self._state_pub.publish(joint_state)
         else:
             self.warn(f'{_explain(self._joint, state)} (angle {state.angle:g} rad, '
                       f'pressures {state.flexor_pressure:g}, {state.extensor_pressure:g} Pa)')
 
     def _on_target(self, message: JointTarget) -> None:
-        target = f'target ({message.torque} N m, {message.stiffness} N m/rad)'
+        now = self.get_clock().now()        # one read: the staleness and the stamp
         # the commands are computed at the latest angle: never from a stale one
         timeout = self._settings['input_timeout']
-        if self.stale_input({'angle': self._times.get('angle')}, timeout):
+        if self.stale_input({'angle': self._times.get('angle')}, timeout, now):
+            target = f'target ({message.torque} N m, {message.stiffness} N m/rad)'
             self.withhold(f'{target}: no pressure commands, the angle of '
                           f'{self._settings["joint_name"]!r} on joint_states is stale '
                           f'(older than {timeout} s)', stale='angle')
             return
         state, error = self._solve(math.nan, message.torque, message.stiffness)
         if error:
-            self.reject(f'{target} refused: {error}')
+            self.reject(f'target ({message.torque} N m, {message.stiffness} N m/rad) '
+                        f'refused: {error}')
             return
-        stamp = self.stamp_or(message.header.stamp, self.get_clock().now())
-        for muscle, pressure in zip(MUSCLES, (state.flexor_pressure, state.extensor_pressure)):
-            self._command_pubs[muscle].publish(conversions.pressure_message(
-                pressure, self._settings['pressure_reference'],
-                self._settings['ambient_pressure'], stamp))
+        self._publish_commands((state.flexor_pressure, state.extensor_pressure),
+                               self.stamp_or(message.header.stamp, now))
         self.sent()
+
+    def _publish_commands(self, pressures, stamp) -> None:
+        """The flexor's and the extensor's pressure commands [Pa gauge], stamped ``stamp``."""
+        settings = self._settings
+        reference, ambient = settings['pressure_reference'], settings['ambient_pressure']
+        for muscle, pressure in zip(MUSCLES, pressures):
+            self._command_pubs[muscle].publish(conversions.pressure_message(
+                pressure, reference, ambient, stamp, self._commands[muscle]))
 
     def _on_joint_commands(self, message: JointState) -> None:
         """ros2_control's commands: this joint's position or effort, its pressures sent.
@@ -232,7 +244,8 @@ class JointNode(ModelNode):
             self.reject(f'refused: {request.error}')
             return
         timeout = settings['input_timeout']
-        if self.stale_input({'angle': self._times.get('angle')}, timeout):
+        now = self.get_clock().now()        # one read: the staleness and the stamp
+        if self.stale_input({'angle': self._times.get('angle')}, timeout, now):
             self.withhold(f'{topic}: no pressure commands, the angle of {name!r} on '
                           f'joint_states is stale (older than {timeout} s)', stale='angle')
             return
@@ -246,11 +259,7 @@ class JointNode(ModelNode):
         if refusal:
             self.reject(f'refused: {refusal}')
             return
-        stamp = self.stamp_or(message.header.stamp, self.get_clock().now())
-        for muscle, pressure in zip(MUSCLES, command.pressures):
-            self._command_pubs[muscle].publish(conversions.pressure_message(
-                pressure, settings['pressure_reference'], settings['ambient_pressure'],
-                stamp))
+        self._publish_commands(command.pressures, self.stamp_or(message.header.stamp, now))
         self.sent()
         if command.reason:                   # the nearest reachable one, sent and said
             self.reject(f'{topic}: commanded {command.reason}')

@@ -63,6 +63,7 @@ class MuscleNode(ModelNode):
         self._state_pub = self.create_publisher(MuscleState, 'state', OUTPUT_QOS)
         self._command_pub = self.create_publisher(FluidPressure, 'pressure_command',
                                                   OUTPUT_QOS)
+        self._command = FluidPressure()     # filled for each force_target's command
         self._valve_pub = self.create_publisher(Float64, 'valve_command', OUTPUT_QOS)
         guarded = self.guarded
         self.create_subscription(FluidPressure, 'pressure', guarded(self._on_pressure),
@@ -215,13 +216,14 @@ class MuscleNode(ModelNode):
         if self._state_pub.get_subscription_count():
             self._state_pub.publish(conversions.state_message(record, stamp))
 
-    def _target_record(self, force: float, topic: str, output: str):
+    def _target_record(self, force: float, topic: str, output: str, now):
         """The inverse solve of a target at the latest length, or None (said why).
 
-        Never from a stale length: the command is withheld, and the diagnostics say so.
+        Never from a stale length at ``now`` (the clock's Time as the target came): the
+        command is withheld, and the diagnostics say so.
         """
         timeout = self._setting('input_timeout')
-        if self.stale_input({'length': self._length_time}, timeout):
+        if self.stale_input({'length': self._length_time}, timeout, now):
             self.withhold(f'{topic} {force} N: no {output}, the length is stale (older '
                           f'than {timeout} s)', stale='length')
             return None
@@ -232,18 +234,21 @@ class MuscleNode(ModelNode):
         return record
 
     def _on_force_target(self, message: Float64) -> None:
+        now = self.get_clock().now()        # one read: the staleness and the stamp
         if message.data == 0.0:
             # no pull wanted: vent (0 Pa gauge) at any length, where the inverse solve
             # gives the opening pressure (no_pull), which holds the chamber filled
             pressure = 0.0
         else:
-            record = self._target_record(message.data, 'force_target', 'pressure_command')
+            record = self._target_record(message.data, 'force_target', 'pressure_command',
+                                         now)
             if record is None:
                 return
             pressure = record.pressure
+        settings = self._settings
         self._command_pub.publish(conversions.pressure_message(
-            pressure, self._setting('pressure_reference'),
-            self._setting('ambient_pressure'), self.get_clock().now().to_msg()))
+            pressure, settings['pressure_reference'], settings['ambient_pressure'],
+            now.to_msg(), self._command))
         self.sent()
 
     def _on_force_trajectory(self, message: ForceTarget) -> None:
@@ -253,7 +258,8 @@ class MuscleNode(ModelNode):
                           '(valve: flow configures a flow valve; force_target serves '
                           'a regulator)')
             return
-        record = self._target_record(message.force, 'force_trajectory', 'valve_command')
+        record = self._target_record(message.force, 'force_trajectory', 'valve_command',
+                                     self.get_clock().now())
         if record is None:
             return
         stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec

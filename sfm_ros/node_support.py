@@ -261,14 +261,17 @@ class ModelNode(LifecycleNode):
         """
         return Time(nanoseconds=0, clock_type=self.get_clock().clock_type)
 
-    def stale_input(self, times, timeout: float):
+    def stale_input(self, times, timeout: float, now: Time | None = None):
         """The first name of ``times`` ({input: Time or None}) older than ``timeout`` [s].
 
-        None where every input given a time is fresh.
+        None where every input given a time is fresh. ``now``: the clock's time the
+        caller read already (one read per message), else read here.
         """
-        now = self.get_clock().now()
+        # in nanoseconds: rclpy's Time subtraction builds a Duration, a third of the cost
+        # of a 1 kHz command's check
+        now_ns = (self.get_clock().now() if now is None else now).nanoseconds
         for name, stamp in times.items():
-            if stamp is not None and (now - stamp).nanoseconds * 1e-9 > timeout:
+            if stamp is not None and (now_ns - stamp.nanoseconds) * 1e-9 > timeout:
                 return name
         return None
 
