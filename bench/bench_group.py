@@ -1,6 +1,6 @@
 """Benchmark of the group node: 64 muscles at 1 kHz, beside a bare relay and one muscle node.
 
-    .venv/bin/python bench/bench_group.py [--seconds 60] [--muscles 64] [--rate 1000]
+    .venv/bin/python bench/bench_group.py [--seconds 60] [--muscles 64] [--rate 1000] [--load]
 
 Starts, each as its own process (own ROS domain, localhost discovery): the group node
 serving ``--muscles`` prototype muscles (a generated parameter file), bench/relay_node.py
@@ -13,6 +13,13 @@ both alike; the muscle node ``--seconds`` at once. For each: from publishing to
 receiving the answer (matched by the stamp the output copies, or by the force's value),
 p50 and p99 latency, the messages lost, the node's CPU (its user + system time over the
 streams' wall time, in cores) and its memory (resident set at the end).
+
+``--load``: a robot's computer runs other work. The group node and the relay take their
+turns beside a load generator (:data:`LOAD_SCRIPT`: a second Python process spinning a
+busy loop, at the default priority, so that it keeps one core of the machine busy; its
+own CPU is measured and said in the row). The bench starts it once both nodes are up
+and warmed, and kills it after their last turn; the muscle node's stream is left out.
+Its row is ``bench_group --load``'s, beside the quiet run's rows of ``bench_group``.
 """
 
 import argparse
@@ -54,6 +61,26 @@ ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 #: a fresh driver and node (allocations, page faults, discovery's last traffic) lost
 #: several times more messages than the rest, so whichever ran first was worse off.
 WARM_UP = 3000
+#: The load generator of ``--load``: one core kept busy, at the default priority, as
+#: another program of the robot's computer would (no sleep, no system call: it only
+#: competes for the processor, not for the network or the memory bus).
+LOAD_SCRIPT = 'while True:\n    pass\n'
+
+
+class LoadGenerator:
+    """A second process keeping one core busy while it lives (see :data:`LOAD_SCRIPT`)."""
+
+    def __init__(self):
+        self.process = subprocess.Popen([sys.executable, '-c', LOAD_SCRIPT],
+                                        start_new_session=True)
+        self.cpu, self.begin = cpu_seconds(self.process.pid), time.perf_counter()
+
+    def stop(self) -> float:
+        """Kill it; the cores it took on average [1] while it ran."""
+        cores = (cpu_seconds(self.process.pid) - self.cpu) / (time.perf_counter() - self.begin)
+        self.process.kill()
+        self.process.wait(timeout=10)
+        return cores
 
 
 def group_file(count: int, folder: Path) -> Path:
@@ -195,15 +222,17 @@ class GroupStream:
         return memory
 
 
-def run_groups(file, muscles, count, rate, rounds):
+def run_groups(file, muscles, count, rate, rounds, load=False):
     """The group node and the relay, in turns: ``rounds`` streams of each, pooled.
 
     In turns, so that the machine's stalls (a virtual machine's: they drop a burst of
-    messages, whichever node runs) fall on both alike. Each: ``((p50, p99), lost,
-    cores, MB)``.
+    messages, whichever node runs) fall on both alike. ``load``: the turns beside a
+    :class:`LoadGenerator`. Each: ``((p50, p99), lost, cores, MB)``, and the load's
+    cores (None without it).
     """
     driver = Driver()
     streams = {}
+    generator, load_cores = None, None
     try:
         streams['group'] = GroupStream(
             driver, 'group', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'group_node')],
@@ -213,17 +242,24 @@ def run_groups(file, muscles, count, rate, rounds):
             muscles, rate)
         pooled = {name: ([], 0, 0.0, 0.0) for name in streams}
         share = count // rounds
+        if load:
+            generator = LoadGenerator()
         for turn in range(rounds):
             for name, stream in streams.items():
                 latencies, lost, cpu, wall = stream.measure(turn * share, share)
                 all_latencies, all_lost, all_cpu, all_wall = pooled[name]
                 pooled[name] = (all_latencies + latencies, all_lost + lost, all_cpu + cpu,
                                 all_wall + wall)
+        if generator is not None:
+            load_cores = generator.stop()
+            generator = None
     finally:
+        if generator is not None:      # (a turn failed: the load ends with the bench)
+            generator.stop()
         memory = {name: stream.close() for name, stream in streams.items()}
         driver.destroy_node()
     return {name: (percentiles(latencies), lost, cpu / wall, memory[name])
-            for name, (latencies, lost, cpu, wall) in pooled.items()}
+            for name, (latencies, lost, cpu, wall) in pooled.items()}, load_cores
 
 
 def run_muscle(count, rate):
@@ -277,13 +313,22 @@ def main():
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--rounds', type=int, default=6,
                         help='turns of the group node and the relay (default 6)')
+    parser.add_argument('--load', action='store_true',
+                        help='the turns beside a second process keeping one core busy '
+                        '(the muscle node left out)')
     args = parser.parse_args()
     count = int(args.seconds * args.rate)
     rclpy.init()
     with tempfile.TemporaryDirectory() as folder:
         file = group_file(args.muscles, Path(folder))
-        streams = run_groups(file, args.muscles, count, args.rate, max(args.rounds, 1))
+        streams, load_cores = run_groups(file, args.muscles, count, args.rate,
+                                         max(args.rounds, 1), args.load)
     group, relay = streams['group'], streams['relay']
+    label = (f'{args.muscles} muscles at {args.rate:g} Hz, {args.seconds:g} s in '
+             f'{args.rounds} turns with the relay')
+    if args.load:
+        rclpy.shutdown()
+        return report_loaded(group, relay, label, load_cores)
     single = run_muscle(count, args.rate)
     rclpy.shutdown()
     for name, ((p50, p99), lost, cores, memory) in (('group_node', group), ('relay', relay),
@@ -293,8 +338,6 @@ def main():
     (g50, g99), g_lost, g_cpu, g_mb = group
     (r50, r99), r_lost, r_cpu, r_mb = relay
     (s50, s99), s_lost, s_cpu, s_mb = single
-    label = (f'{args.muscles} muscles at {args.rate:g} Hz, {args.seconds:g} s in '
-             f'{args.rounds} turns with the relay')
     report.record('bench_group', [
         (f'group_node, {label}: pressures -> forces p50 / p99',
          f'{g50:.3f} / {g99:.3f} ms, lost {g_lost}',
@@ -304,6 +347,24 @@ def main():
          f'one muscle_node at {args.rate:g} Hz: {s_cpu:.2f} cores, {s_mb:.0f} MB '
          f'(p50 {s50:.3f} ms, lost {s_lost}); relay {r_cpu:.2f} cores, {r_mb:.0f} MB',
          f'{g_mb / s_mb:.2f}x one node\'s memory', '< 0.5 core, <= 120 MB'),
+    ])
+    return 0
+
+
+def report_loaded(group, relay, label: str, load_cores: float) -> int:
+    """Print the loaded run and write its row (``bench_group --load``)."""
+    for name, ((p50, p99), lost, cores, memory) in (('group_node', group), ('relay', relay)):
+        print(f'{name:>12}: p50 {p50:.3f} ms, p99 {p99:.3f} ms, lost {lost}, '
+              f'CPU {cores:.2f} cores, {memory:.0f} MB (beside the load)')
+    print(f'load generator: {load_cores:.2f} cores')
+    (g50, g99), g_lost, _, _ = group
+    (r50, r99), r_lost, _, _ = relay
+    report.record('bench_group --load', [
+        (f'group_node, {label}, beside a second process keeping one core busy (a busy '
+         f'loop, {load_cores:.2f} cores): pressures -> forces p50 / p99',
+         f'{g50:.3f} / {g99:.3f} ms, lost {g_lost}',
+         f'bare relay, same executor, same load: {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
+         f'{g50 / r50:.2f}x / {g99 / r99:.2f}x', 'p50 <= 1.3x, lost <= relay'),
     ])
     return 0
 
