@@ -9,11 +9,13 @@ import pytest
 from sfm_core.control import (Arm, ArmStepper, FeedbackGains, FeedbackState, JointDynamics,
                               LoadTorque, PositionController, Reference, arm_from_group,
                               control_step, effort_command, position_command, run_loop,
-                              trajectory_command, trajectory_flow_feedforward)
+                              shaped_reference, trajectory_command,
+                              trajectory_flow_feedforward)
 from sfm_core.group import load_group
 from sfm_core.joint import joint_forward, load_joint, torque_range
 from sfm_core.plant import (GRAVITY, FlowValve, JointLoad, Plant, Regulator, conductance,
-                            joint_flow_feedforward)
+                            joint_flow_feedforward, mass_flow)
+from sfm_core.plant.feedforward import regulator_output_for
 from sfm_core.results import Status
 
 VALVE = conductance(4e-9, 0.3, 0.5)
@@ -441,3 +443,106 @@ def test_effort_commands_and_control_steps_across_their_inputs_give_pressures(jo
         step = control_step(controller, FeedbackState(rng.uniform(-50, 50)), reference,
                             angle, rng.uniform(-3, 3), 1e-3)
         assert step.command.status.pulls, step.command.reason
+
+
+# -- the two-degree-of-freedom loop on a step ------------------------------------------
+
+def test_the_setpoint_weight_takes_the_reference_out_of_the_proportional_term(joint):
+    controller = PositionController(joint, JointDynamics(INERTIA, DAMPING), FeedbackGains(
+        20.0, 100.0, 0.5, enabled=True, setpoint_weight=0.25), 30.0)
+    step = control_step(controller, FeedbackState(integral=0.3), Reference(0.2, 1.0), 0.15,
+                        0.4, 1e-3)
+    # kp (b theta_ref - theta); the integral and the derivative on the whole error
+    expected = 20.0 * (0.25 * 0.2 - 0.15) + (0.3 + 100.0 * 0.05 * 1e-3) + 0.5 * (1.0 - 0.4)
+    assert step.feedback_torque == pytest.approx(expected, rel=1e-12)
+    # at b = 0 a step of the reference from where the joint rests kicks only the integral
+    still = dataclasses.replace(controller, gains=dataclasses.replace(
+        controller.gains, setpoint_weight=0.0, derivative_gain=0.0))
+    kick = control_step(still, FeedbackState(), Reference(0.2), 0.0, 0.0, 1e-3)
+    assert kick.feedback_torque == pytest.approx(100.0 * 0.2 * 1e-3, rel=1e-12)
+    with pytest.raises(ValueError, match='setpoint_weight'):
+        FeedbackGains(setpoint_weight=1.5)
+
+
+def test_the_shaped_reference_approaches_a_step_critically_damped_and_follows_a_path():
+    interval, shaping = 1e-4, 0.02
+    state = FeedbackState(shaped_angle=0.0)   # at rest at 0 rad
+    angles = []
+    for _ in range(1000):                  # 0.1 s, 5 T, of a step of 0.2 rad at 0
+        shaped, angle, velocity = shaped_reference(shaping, state, Reference(0.2), interval)
+        angles.append(shaped.angle)
+        state = FeedbackState(shaped_angle=angle, shaped_velocity=velocity)
+    angles = np.array(angles)
+    first, _, _ = shaped_reference(shaping, FeedbackState(shaped_angle=0.0), Reference(0.2),
+                                   interval)
+    assert first.acceleration == pytest.approx(0.2 / shaping ** 2, rel=1e-12)
+    time = np.arange(1000) * interval
+    exact = 0.2 * (1.0 - np.exp(-time / shaping) * (1.0 + time / shaping))
+    # the semi-implicit Euler rule's error is first order, within 0.2 rad x interval / T
+    assert np.max(np.abs(angles - exact)) < 0.2 * interval / shaping
+    assert np.all(np.diff(angles) >= 0.0) and angles.max() <= 0.2  # no overshoot
+    # a sine whose rates are its angle's, started on it, is followed as it is, to the
+    # Euler rule's first-order error (A omega^2 T interval, 3.9e-6 rad here: 2e-5 of A)
+    omega, state = 2 * math.pi * 0.5, FeedbackState()
+    for tick in range(20000):
+        t = tick * interval
+        reference = Reference(0.2 * math.sin(omega * t), 0.2 * omega * math.cos(omega * t),
+                              -0.2 * omega ** 2 * math.sin(omega * t))
+        shaped, angle, velocity = shaped_reference(shaping, state, reference, interval)
+        assert abs(shaped.angle - reference.angle) < 2.0 * 0.2 * omega ** 2 * shaping * interval
+        state = FeedbackState(shaped_angle=angle, shaped_velocity=velocity)
+
+
+def test_the_regulator_s_output_for_a_flow_feeds_that_flow():
+    plant = Plant(REGULATOR, JointLoad(load_joint(), INERTIA))
+    ambient = plant.ambient
+    for pressure in (0.0, 1.2e5, 5.9e5):
+        for flow in (-1e-4, -1e-6, 0.0, 1e-6, 1e-4):
+            output, saturated = regulator_output_for(plant, flow, pressure)
+            if saturated:
+                assert output in (0.0, REGULATOR.supply_pressure)
+                continue
+            if output >= pressure:
+                given = mass_flow(VALVE, output + ambient, pressure + ambient)
+            else:
+                given = -mass_flow(VALVE, pressure + ambient, output + ambient)
+            assert given == pytest.approx(flow, rel=1e-9, abs=1e-15)
+    # more than the supply gives through the conductance: the supply, said
+    assert regulator_output_for(plant, 1.0, 1e5) == (REGULATOR.supply_pressure, True)
+    assert regulator_output_for(plant, -1.0, 1e5) == (0.0, True)
+    with pytest.raises(ValueError, match='Regulator'):
+        regulator_output_for(Plant(FlowValve(VALVE, 6e5), JointLoad(load_joint(), INERTIA)),
+                             0.0, 1e5)
+
+
+def test_the_regulators_set_points_at_rest_are_the_pressures_and_lead_a_motion(joint):
+    dynamics = JointDynamics(INERTIA, DAMPING, LoadTorque(0.2))
+    valves = Plant(REGULATOR, dynamics.joint_load(joint))
+    controller = PositionController(joint, dynamics, stiffness=30.0, valves=valves)
+    rest = control_step(controller, FeedbackState(), Reference(0.1), 0.1, 0.0, 1e-3)
+    assert rest.setpoints == pytest.approx(rest.command.pressures, rel=1e-9)
+    # flexing: the flexor's chamber fills (its set-point above its pressure), the
+    # extensor's vents (below)
+    moving = control_step(controller, FeedbackState(), Reference(0.1, 1.0), 0.1, 1.0, 1e-3)
+    flexor, extensor = moving.command.pressures
+    assert moving.setpoints[0] > flexor + 1e3 and moving.setpoints[1] < extensor - 1e3
+    with pytest.raises(ValueError, match='valves'):
+        PositionController(joint, dynamics, valves=Plant(FlowValve(VALVE, 6e5),
+                                                         dynamics.joint_load(joint)))
+
+
+def test_the_flow_feed_forward_on_a_shaped_step_halves_the_step_s_error(joint):
+    # the plant's muscles the model's, no feedback: the step's rise is the feed-forward's
+    plant = Plant(REGULATOR, JointLoad(joint, INERTIA, DAMPING))
+    dynamics = JointDynamics.of(plant.load)
+
+    def rms(**options):
+        controller = PositionController(joint, dynamics, stiffness=30.0, **options)
+        trace = run_loop(plant, controller, lambda t: Reference(0.2 if t >= 0.1 else 0.0),
+                         0.6)
+        assert trace.ended is Status.OK, trace.message
+        error = (trace.reference - trace.angle)[100:]
+        return float(np.sqrt(np.mean(error ** 2))), float(np.max(trace.angle))
+    pressures, _ = rms()
+    flow, highest = rms(valves=plant, shaping=0.02)
+    assert flow < 0.75 * pressures and highest < 0.2 * 1.01

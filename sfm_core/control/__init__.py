@@ -21,7 +21,8 @@ from .arm import Arm, ArmJoint, ArmReading, ArmStepper, arm_from_group
 from .command import (JointCommand, JointDynamics, LoadTorque, effort_command,
                       position_command, trajectory_command, trajectory_flow_feedforward)
 from .feedback import (FEEDBACK_SPECS, ControlStep, FeedbackGains, FeedbackState,
-                       PositionController, Reference, control_step)
+                       PositionController, Reference, control_step, regulator_setpoints,
+                       shaped_reference)
 from .loop import LoopTrace, run_loop
 from .trajectory import JointPath, PathSample, joint_path
 
@@ -30,7 +31,7 @@ __all__ = [
     'JointCommand', 'JointDynamics', 'LoadTorque', 'effort_command', 'position_command',
     'trajectory_command', 'trajectory_flow_feedforward',
     'FEEDBACK_SPECS', 'ControlStep', 'FeedbackGains', 'FeedbackState', 'PositionController',
-    'Reference', 'control_step',
+    'Reference', 'control_step', 'regulator_setpoints', 'shaped_reference',
     'LoopTrace', 'run_loop',
     'JointPath', 'PathSample', 'joint_path',
 ]

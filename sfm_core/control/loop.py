@@ -106,8 +106,8 @@ def run_loop(plant: Plant, controller: PositionController,
         step = control_step(controller, feedback, target, float(y[x_index]),
                             float(y[v_index]), interval)
         feedback = step.state
-        if all(math.isfinite(p) for p in step.command.pressures):
-            held = list(step.command.pressures)      # else the last set-points stand
+        if all(math.isfinite(p) for p in step.setpoints):
+            held = list(step.setpoints)              # else the last set-points stand
         rows['reference'][tick], rows['angle'][tick] = target.angle, y[x_index]
         rows['velocity'][tick], rows['feedback'][tick] = y[v_index], step.feedback_torque
         pressure[tick], command[tick] = y[:2], held

@@ -28,7 +28,7 @@ from .chamber import AIR_GAS_CONSTANT, muscle_point
 from .system import GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, Plant
 from ..results import Status
 from ..solve import solve_pressure
-from .valves import FlowCommand, flow_valve_command
+from .valves import FlowCommand, flow_valve_command, mass_flow
 
 
 class FeedForward(NamedTuple):
@@ -97,15 +97,14 @@ def _trajectory(time, name: str, values) -> tuple[np.ndarray, np.ndarray]:
     return time, values
 
 
-def valve_command_at(plant: Plant, pressure: float, pressure_rate: float, length: float,
-                     length_rate: float = 0.0) -> tuple[float, FlowCommand]:
-    """The mass flow [kg/s] and the flow valve's opening that move the chamber so.
+def chamber_mass_flow(plant: Plant, pressure: float, pressure_rate: float, length: float,
+                      length_rate: float = 0.0) -> float:
+    """The mass flow [kg/s] into the plant's one chamber that moves it so.
 
     At the gauge ``pressure`` [Pa] rising at ``pressure_rate`` [Pa/s], the muscle at
     ``length`` [m] moving at ``length_rate`` [m/s]: q from the chamber's balance with
-    the plant's dead volume (the module's docstring), the opening from the plant's
-    :class:`FlowValve` (saturated at +-1; the command itself where it has no spool).
-    NaN where the state has no volume.
+    the plant's dead volume and the flow's own exponent (the module's docstring). NaN
+    where the state has no volume.
     """
     gas = AIR_GAS_CONSTANT * plant.temperature
     n, ambient = plant.exponent, plant.ambient
@@ -117,10 +116,69 @@ def valve_command_at(plant: Plant, pressure: float, pressure_rate: float, length
     # the flow's own exponent, charging's or discharging's by its way (a factor exactly
     # 1 where it is the volume's n)
     charging, discharging = plant.flow_exponents
-    flow *= n / (charging if flow > 0.0 else discharging)
-    valve = plant.valve
+    return flow * n / (charging if flow > 0.0 else discharging)
+
+
+def valve_command_at(plant: Plant, pressure: float, pressure_rate: float, length: float,
+                     length_rate: float = 0.0) -> tuple[float, FlowCommand]:
+    """The mass flow [kg/s] and the flow valve's opening that move the chamber so.
+
+    At the gauge ``pressure`` [Pa] rising at ``pressure_rate`` [Pa/s], the muscle at
+    ``length`` [m] moving at ``length_rate`` [m/s]: q from the chamber's balance
+    (:func:`chamber_mass_flow`), the opening from the plant's :class:`FlowValve`
+    (saturated at +-1; the command itself where it has no spool). NaN where the state
+    has no volume.
+    """
+    flow = chamber_mass_flow(plant, pressure, pressure_rate, length, length_rate)
+    ambient, valve = plant.ambient, plant.valve
     return flow, flow_valve_command(valve.conductance, flow, valve.supply_pressure + ambient,
-                                    absolute, ambient, plant.temperature)
+                                    pressure + ambient, ambient, plant.temperature)
+
+
+#: Bisections of the regulator's output that gives a flow: 2^-48 of the supply's span.
+_OUTPUT_BISECTIONS = 48
+
+
+def regulator_output_for(plant: Plant, flow: float, pressure: float) -> tuple[float, bool]:
+    """The regulator's output [Pa, gauge] that feeds ``flow`` [kg/s] into the chamber.
+
+    The inverse of the regulator's own flow (:class:`sfm_core.plant.Regulator`: its
+    output feeds the chamber at the gauge ``pressure`` [Pa] through its conductance, a
+    chamber above it vents back through it), by bisection of the output in
+    [0, supply_pressure], on which the flow rises. Returns ``(output, saturated)``:
+    where even the supply (or the atmosphere) gives less than ``flow``, the supply's
+    pressure (or 0 Pa) and True. NaN for a flow or pressure that is not finite.
+
+    Raises
+    ------
+    ValueError
+        For a plant whose valve is not a regulator.
+    """
+    valve = plant.valve
+    if not plant.regulated:
+        raise ValueError('plant: expected a Regulator')
+    if not (math.isfinite(flow) and math.isfinite(pressure)):
+        return math.nan, False
+    ambient, temperature = plant.ambient, plant.temperature
+    chamber = pressure + ambient
+
+    def delivered(output: float) -> float:
+        upstream = output + ambient
+        if upstream >= chamber:
+            return mass_flow(valve.conductance, upstream, chamber, temperature)
+        return -mass_flow(valve.conductance, chamber, upstream, temperature)
+    low, high = 0.0, valve.supply_pressure
+    if flow >= delivered(high):
+        return high, flow > delivered(high)
+    if flow <= delivered(low):
+        return low, flow < delivered(low)
+    for _ in range(_OUTPUT_BISECTIONS):
+        middle = 0.5 * (low + high)
+        if delivered(middle) < flow:
+            low = middle
+        else:
+            high = middle
+    return 0.5 * (low + high), False
 
 
 def spool_commands(valve: FlowValve, time: np.ndarray, opening: np.ndarray,
