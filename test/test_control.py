@@ -276,29 +276,38 @@ def _off_model(joint, rng):
 
 def test_feedback_and_feed_forward_together_beat_either_on_a_joint_off_its_model(joint):
     # the bench's check on a shorter run (bench/bench_control.py): the plant's muscles
-    # off the model and a load torque nobody told the controller
+    # off the model and a load torque nobody told the controller; the feed-forward the
+    # shaped reference with the regulators' set-points, the same gains in every mode
     plant = Plant(REGULATOR, JointLoad(_off_model(joint, np.random.default_rng(7)),
                                        INERTIA, DAMPING, 0.3))
     gains = FeedbackGains(30.0, 300.0, 0.0, enabled=True)
     model = JointDynamics(INERTIA, DAMPING)
+    valves = Plant(REGULATOR, model.joint_load(joint))
     omega = 2 * math.pi * 0.5
 
     def sine(t):
         return Reference(0.2 * math.sin(omega * t), 0.2 * omega * math.cos(omega * t),
                          -0.2 * omega ** 2 * math.sin(omega * t))
 
+    def step(t):
+        return Reference(0.2 if t >= 0.1 else 0.0)
+
     def run(feedback, feed_forward, reference, duration):
-        controller = PositionController(joint, model, dataclasses.replace(
-            gains, enabled=feedback), 30.0, feed_forward, 0.1 if feed_forward else 0.0)
+        controller = PositionController(
+            joint, model, dataclasses.replace(gains, enabled=feedback), 30.0, feed_forward,
+            0.0, valves if feed_forward else None, 0.02 if feed_forward else 0.0)
         trace = run_loop(plant, controller, reference, duration)
         assert trace.ended is Status.OK, trace.message
         return trace.reference - trace.angle
-    both = run(True, True, lambda t: Reference(0.2 if t >= 0.1 else 0.0), 1.5)
-    alone = run(False, True, lambda t: Reference(0.2 if t >= 0.1 else 0.0), 1.5)
+    both, alone = run(True, True, step, 1.5), run(False, True, step, 1.5)
     assert abs(both[-1]) < 1e-3 < abs(alone[-1])        # the model's error, corrected
+    # the step's rise: both well under feedback alone's at these gains (0.57x on the
+    # bench, where the valve's own bound is 0.53x: docs/control.md)
+    feedback = run(True, False, step, 1.5)
+    assert np.sqrt(np.mean(both[100:] ** 2)) <= 0.65 * np.sqrt(np.mean(feedback[100:] ** 2))
     rms = {name: np.sqrt(np.mean(run(*modes, sine, 2.0)[1000:] ** 2))
            for name, modes in (('both', (True, True)), ('feedback', (True, False)))}
-    assert rms['both'] <= 0.5 * rms['feedback']
+    assert rms['both'] <= 0.05 * rms['feedback']
 
 
 def test_the_torque_range_is_the_forward_torque_of_the_extreme_pressures(joint):
