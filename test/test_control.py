@@ -444,14 +444,24 @@ def test_effort_commands_and_control_steps_across_their_inputs_give_pressures(jo
         assert command.status.pulls, command.reason
         state = joint_forward(joint, command.angle, *command.pressures)
         assert state.torque == pytest.approx(command.torque, rel=1e-9, abs=1e-9)
+        dynamics = JointDynamics(INERTIA, DAMPING, LoadTorque(rng.uniform(-5, 5)))
+        regulated = rng.random() < 0.3
         controller = PositionController(
-            joint, JointDynamics(INERTIA, DAMPING, LoadTorque(rng.uniform(-5, 5))),
-            FeedbackGains(rng.uniform(0, 100), rng.uniform(0, 1e3), rng.uniform(0, 1), True),
-            stiffness, bool(rng.random() < 0.7), rng.uniform(0, 0.2))
+            joint, dynamics, FeedbackGains(rng.uniform(0, 100), rng.uniform(0, 1e3),
+                                           rng.uniform(0, 1), True, rng.uniform(0, 1)),
+            stiffness, bool(rng.random() < 0.7), rng.uniform(0, 0.2),
+            Plant(REGULATOR, dynamics.joint_load(joint)) if regulated else None,
+            rng.uniform(0.005, 0.05) if rng.random() < 0.3 else 0.0)
         reference = Reference(rng.uniform(-0.6, 0.6), rng.uniform(-3, 3), rng.uniform(-30, 30))
-        step = control_step(controller, FeedbackState(rng.uniform(-50, 50)), reference,
-                            angle, rng.uniform(-3, 3), 1e-3)
+        state = FeedbackState(rng.uniform(-50, 50), False, *(
+            (rng.uniform(-0.6, 0.6), rng.uniform(-3, 3)) if rng.random() < 0.5
+            else (math.nan, 0.0)))
+        step = control_step(controller, state, reference, angle, rng.uniform(-3, 3), 1e-3)
         assert step.command.status.pulls, step.command.reason
+        # the regulators' set-points: finite, within what a regulator follows
+        assert all(0.0 <= p <= REGULATOR.supply_pressure for p in step.setpoints)
+        if not (regulated and controller.feed_forward):
+            assert step.setpoints == step.command.pressures
 
 
 # -- the two-degree-of-freedom loop on a step ------------------------------------------

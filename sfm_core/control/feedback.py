@@ -131,8 +131,9 @@ class PositionController:
         T, the time constant of the reference's shaping (:func:`shaped_reference`):
         the feed-forward and the feedback follow a critically damped approach to the
         reference, which a step reaches in a few T with its rates and acceleration,
-        and a reference whose rates are its angle's follows exactly. 0 (the default):
-        the reference as given. >= 0, < 1.
+        and a reference whose rates are its angle's follows exactly. With the
+        feed-forward only (feedback alone follows the reference as given). 0 (the
+        default): the reference as given. >= 0, < 1.
 
     Raises
     ------
