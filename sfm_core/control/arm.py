@@ -11,6 +11,7 @@ other (no joint carries another: each its own inertia and load).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
@@ -49,9 +50,9 @@ class Arm:
         if not names or len(set(names)) != len(names):
             raise ValueError(f'joints {names}: expected at least one, each named once')
 
-    @property
+    @cached_property
     def names(self) -> tuple[str, ...]:
-        """The joints' names."""
+        """The joints' names, kept: the stepper asks for them every tick."""
         return tuple(joint.name for joint in self.joints)
 
     def joint(self, name: str) -> ArmJoint:
@@ -113,6 +114,12 @@ class ArmStepper:
         self.arm = arm
         self.interval = checked('interval', interval, 's')
         self._steppers = [FixedStepper(joint.plant, self.interval) for joint in arm.joints]
+        # what every tick reads of each joint, looked up once: its stepper, its name,
+        # where its angle and rate lie in its state, its muscles
+        self._ticked = tuple((stepper, joint.name) for stepper, joint in
+                             zip(self._steppers, arm.joints))
+        self._sensed = tuple((joint.plant._layout[2], joint.plant._layout[3], joint.flexor,
+                              joint.extensor) for joint in arm.joints)
 
     def at_rest(self, angles: Mapping[str, float] | None = None,
                 pressures: Mapping[str, Sequence[float]] | None = None) -> list[np.ndarray]:
@@ -139,22 +146,22 @@ class ArmStepper:
         LeftModel
             Where a joint's state leaves the model (the first such joint's).
         """
-        if len(states) != len(self.arm.joints):
-            raise ValueError(f'states: expected {len(self.arm.joints)}, got {len(states)}')
-        missing = [name for name in self.arm.names if name not in commands]
-        if missing:
+        ticked = self._ticked
+        if len(states) != len(ticked):
+            raise ValueError(f'states: expected {len(ticked)}, got {len(states)}')
+        if not all(name in commands for _, name in ticked):
+            missing = [name for name in self.arm.names if name not in commands]
             raise ValueError(f'commands: none for {missing}')
-        return [stepper.advance(state, list(commands[joint.name]), time)[0]
-                for stepper, state, joint in zip(self._steppers, states, self.arm.joints)]
+        return [stepper.advance(state, list(commands[name]), time)[0]
+                for (stepper, name), state in zip(ticked, states)]
 
     def reading(self, states: Sequence[np.ndarray]) -> ArmReading:
         """What the arm's sensors read at ``states``: angles, rates, pressures."""
         positions, velocities, pressures = [], [], {}
-        for joint, state in zip(self.arm.joints, states):
-            _, _, x_index, v_index, _ = joint.plant._layout
+        for (x_index, v_index, flexor, extensor), state in zip(self._sensed, states):
             positions.append(float(state[x_index]))
             velocities.append(float(state[v_index]))
-            pressures[joint.flexor], pressures[joint.extensor] = float(state[0]), float(state[1])
+            pressures[flexor], pressures[extensor] = float(state[0]), float(state[1])
         return ArmReading(self.arm.names, tuple(positions), tuple(velocities), pressures)
 
 

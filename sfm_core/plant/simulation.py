@@ -194,8 +194,10 @@ class FixedStepper:
     def _pieces(self, command, time: float) -> list:
         """The interval's pieces between the profile's breaks: ``(end, left limit)`` [s]."""
         end = time + self.interval
-        tolerance = 1e-9 * self.interval
         breaks = getattr(command, 'breaks', ())
+        if len(breaks) == 0:              # held commands (the node's): one piece
+            return [(end, math.nextafter(end, -math.inf))]
+        tolerance = 1e-9 * self.interval
         # (sorted: a table's breaks may be thousands, one at each of its times)
         breaks = breaks[bisect.bisect_right(breaks, time + tolerance):
                         bisect.bisect_left(breaks, end + tolerance)]

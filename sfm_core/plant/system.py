@@ -527,6 +527,17 @@ class Plant:
             chambers'.
         """
         chambers = len(self.muscles)
+        kind = type(commands)
+        if (kind is tuple or kind is list) and len(commands) == chambers:
+            # the stepper's case at every stage: plain floats, finite, within the range
+            # (held as they are; anything else is judged below, as it always was)
+            low, high = self._command_range
+            for value in commands:
+                if type(value) is not float or not (low <= value <= high
+                                                    and math.isfinite(value)):
+                    break
+            else:
+                return tuple(commands)
         if isinstance(commands, (int, float)):
             values = (float(commands),) * chambers
         else:
@@ -580,11 +591,13 @@ class Plant:
 
     def _record(self, values: list, commands: tuple, dy: list, found: list) -> Rates:
         """The :class:`Rates` of the kernel's ``dy`` and chamber points at ``values``."""
-        points = tuple(tuple.__new__(MusclePoint, (*point[1:7], STATUS_OF_CODE[point[0]]))
-                       for point in found)
-        lengths = self.lengths(values[self._layout[2]])[0]
-        return Rates(np.array(dy), points, lengths, tuple(point[7] for point in found),
-                     commands)
+        points = tuple([tuple.__new__(MusclePoint, (*point[1:7], STATUS_OF_CODE[point[0]]))
+                        for point in found])
+        spec, position = self._spec, values[self._layout[2]]
+        lengths = tuple([offset + slope * position
+                         for offset, slope in zip(spec.offsets, spec.slopes)])
+        return tuple.__new__(Rates, (np.array(dy), points, lengths,
+                                     tuple([point[7] for point in found]), commands))
 
     def branches(self, y: Sequence[float], rates: Rates) -> list:
         """Each chamber's smooth piece of the rates at the state ``y`` (its ``rates``).
@@ -593,10 +606,11 @@ class Plant:
         the valve's flow regime; the rates have a kink or a jump where one changes.
         """
         k, ambient, spec = self.chambers, self.ambient, self._spec
+        regulated, spooled = self.regulated, spec.spooled
         codes = []
         for i, (point, command) in enumerate(zip(rates.points, rates.commands)):
-            output = y[k + i] + ambient if self.regulated else math.nan
-            if self.spooled:
+            output = y[k + i] + ambient if regulated else math.nan
+            if spooled:
                 command = y[k + i]          # the valve passes the spool's opening
             regime = flow_regime(spec, command, y[i] + ambient, output)
             codes.append(branch_code((int(point.status), *point[:6], 0.0), regime))
