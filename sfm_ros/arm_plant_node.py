@@ -34,6 +34,7 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 
 from sfm_core.control.arm import (ARM_PLANT_FILE, Arm, ArmStepper, arm_initial_states,
@@ -95,6 +96,13 @@ class ArmPlantNode(SimulatedNode):
             self._valve_of[joint.extensor] = (joint.name, 1)
         self._muscles = list(self._valve_of)
         self._joint_names = list(self._arm.names)
+        # one message of each kind, filled anew every tick: publish() serializes it
+        # before it returns, and its names and values are the arm's own (rosidl's
+        # per-field checks would find nothing, at 1 kHz)
+        self._pressures_message = MuscleValues(check_fields=False)
+        self._pressures_message.name = self._muscles
+        self._joints_message = JointState(check_fields=False)
+        self._joints_message.name = self._joint_names
         self._restart()
 
     def _restart(self) -> None:
@@ -175,17 +183,16 @@ class ArmPlantNode(SimulatedNode):
                     f'{error}; it holds its last state')
         stamp = self.now()
         reading = self._stepper.reading(self._states)
-        reference, ambient = (self._settings['pressure_reference'],
-                              self._settings['ambient_pressure'])
-        pressures = MuscleValues(name=self._muscles, value=[
-            # never below ambient from rounding (a chamber at rest at 0 Pa is stepped to
-            # within 1e-10 Pa either side of it, which the group node would refuse)
-            max(reading.pressures[name], 0.0) + (ambient if reference == 'absolute' else 0.0)
-            for name in self._muscles])
+        offset = (self._settings['ambient_pressure']
+                  if self._settings['pressure_reference'] == 'absolute' else 0.0)
+        pressures, gauges = self._pressures_message, reading.pressures
+        # never below ambient from rounding (a chamber at rest at 0 Pa is stepped to
+        # within 1e-10 Pa either side of it, which the group node would refuse)
+        pressures.value = [max(gauges[name], 0.0) + offset for name in self._muscles]
         pressures.header.stamp = stamp
         self._pressures_pub.publish(pressures)
-        joints = JointState(name=self._joint_names, position=list(reading.positions),
-                            velocity=list(reading.velocities))
+        joints = self._joints_message
+        joints.position, joints.velocity = list(reading.positions), list(reading.velocities)
         joints.header.stamp = stamp
         self._joint_pub.publish(joints)
 
@@ -240,8 +247,13 @@ class ArmPlantNode(SimulatedNode):
 
 
 def main(args=None) -> int:
-    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
-    return run(ArmPlantNode, ARM_PLANT_FILE, args)
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with.
+
+    On rclpy's EventsExecutor, as the group node: its 1 kHz timer and its 1 kHz
+    commands cost the SingleThreadedExecutor's wait set rebuilt for each, about as much
+    again as the arm's steps (the arm plant kept 463 of 1000 ticks a second on it).
+    """
+    return run(ArmPlantNode, ARM_PLANT_FILE, args, EventsExecutor)
 
 
 if __name__ == '__main__':
