@@ -110,6 +110,9 @@ class GroupNode(ModelNode):
         self._states_out = self.create_publisher(
             JointState, self.get_parameter('joint_states_topic').value,
             qos_profile_sensor_data)
+        # its one message, filled anew for each update (as _Outgoing's): at two updates
+        # a tick of the arm plant, a new JointState was a tenth of the node's time
+        self._states_message = JointState(check_fields=False)
         self._paths = {}                 # joint name -> the JointPath it follows
         self._trajectory_why = None      # the last trajectory's unknown names, said
         self.create_subscription(JointTrajectory, 'joint_trajectory',
@@ -131,15 +134,20 @@ class GroupNode(ModelNode):
         check_settings(self._settings, GROUP_NODE_SETTINGS)
         self._group = group_from_flat(self._values())
         count = len(self._group)
-        self._joint_of = {}
-        for joint in self._group.joints:
-            self._joint_of[joint.flexor] = self._joint_of[joint.extensor] = joint
+        self._index_joints()
         self._names_seen = (None, None)     # the last message's names and their lookup
         self._names_list = list(self._group.names)
         self._whole = list(range(count))    # the indices of a message of the whole group
         self._reset_inputs()
         self.get_logger().info(f'serving {count} muscles and {len(self._group.joints)} '
                                f'joints: {", ".join(self._group.names)}')
+
+    def _index_joints(self) -> None:
+        """The group's joints by muscle and by name, looked up once a group is built."""
+        self._joint_of = {}
+        for joint in self._group.joints:
+            self._joint_of[joint.flexor] = self._joint_of[joint.extensor] = joint
+        self._joint_named = {joint.name: joint for joint in self._group.joints}
 
     def _forget_inputs(self) -> None:
         # the inputs known count as stale: no command until a fresh length and angle;
@@ -230,9 +238,7 @@ class GroupNode(ModelNode):
         if not self._configured:
             return
         self._group = group_from_flat(self._values())
-        self._joint_of = {}
-        for joint in self._group.joints:
-            self._joint_of[joint.flexor] = self._joint_of[joint.extensor] = joint
+        self._index_joints()
         self._read_settings()
         self.get_logger().info('parameters set: ' + ', '.join(
             f'{p.name} = {p.value}' for p in parameters))
@@ -427,8 +433,9 @@ class GroupNode(ModelNode):
         if names:
             self._torques_out.publish(stamp, names, torques)
             self._stiffnesses_out.publish(stamp, names, stiffnesses)
-            states = JointState(name=names, position=angles, effort=torques,
-                                velocity=[self._velocity[name] for name in names])
+            states = self._states_message
+            states.name, states.position, states.effort = names, angles, torques
+            states.velocity = [self._velocity[name] for name in names]
             states.header.stamp = stamp
             self._states_out.publish(states)
 
@@ -436,7 +443,8 @@ class GroupNode(ModelNode):
 
     def _fresh_length(self, index: int, now) -> bool:
         time = self._length_time[index]
-        return time is not None and (now - time).nanoseconds * 1e-9 <= \
+        # (the nanoseconds' difference is the Duration's that now - time would make)
+        return time is not None and (now.nanoseconds - time.nanoseconds) * 1e-9 <= \
             self._settings['input_timeout']
 
     def _on_force_targets(self, message: MuscleValues) -> None:
@@ -475,7 +483,7 @@ class GroupNode(ModelNode):
 
     def _on_joint_targets(self, message: JointTargets) -> None:
         now = self._now()
-        by_name = {joint.name: joint for joint in self._group.joints}
+        by_name = self._joint_named
         count = min(len(message.name), len(message.torque), len(message.stiffness))
         if count < len(message.name):
             self.warn(f'joint_targets: {len(message.name)} names, {len(message.torque)} '
@@ -565,7 +573,7 @@ class GroupNode(ModelNode):
 
     def _serve(self, requests, topic: str, now, stamp) -> None:
         """The joints' requests as pressure commands, in one message; refusals said."""
-        by_name = {joint.name: joint for joint in self._group.joints}
+        by_name = self._joint_named
         names, pressures, unknown = [], [], []
         for request in requests:
             joint = by_name.get(request.name)
