@@ -17,6 +17,13 @@ messages lost, and the CPU (user + system time over the streams' wall time, in c
 the group node and the arm plant together; the arm plant's joint_states rate received,
 and the machine's load average over the run (others' work on the same cores).
 
+Before the nodes, the arm plant's own tick in this process: ``ArmStepper.advance`` and
+``reading`` of the three joints at 1 kHz under set-points as the group node sends them
+for these targets (a 0.43 Pa sawtooth a tick about each joint's pressures), the CPU per
+tick (the least of 8 blocks of ``--ticks``), beside the part of it spent in the
+Runge-Kutta kernel (``rk4_branch_steps``, timed in the same blocks): what is left is the
+Python around it.
+
 Run it from a clone that scripts/setup set up: as plain Python (no mypyc kernels) the
 arm plant steps slower than real time.
 """
@@ -46,6 +53,49 @@ ROOT = Path(__file__).resolve().parent.parent
 JOINTS = ['shoulder', 'elbow', 'wrist']
 #: Each target's stiffness [N m/rad]: co-contracted, so that the joints hold still.
 STIFFNESS = 30.0
+
+
+#: Each joint's set-points at the targets' torque 0 and STIFFNESS [Pa] gauge (the joint
+#: inverse at angle 0), about which the tick's commands move.
+SET_POINTS = {'shoulder': 129529.03, 'elbow': 129529.03, 'wrist': 241225.78}
+
+
+def tick_cost(ticks):
+    """The arm plant's tick in this process: (CPU us per tick, the kernel's us of it).
+
+    The least of 8 blocks of ``ticks`` ticks, after 3 s of the arm's time to settle.
+    """
+    import sfm_core.plant.system as system
+    from sfm_core.control.arm import ArmStepper, arm_initial_states, started_arm
+    kernel, spent = system.rk4_branch_steps, [0.0]
+
+    def timed(*args):
+        begin = time.process_time()
+        try:
+            return kernel(*args)
+        finally:
+            spent[0] += time.process_time() - begin
+    arm = started_arm({})
+    stepper = ArmStepper(arm, 1e-3)
+    states, now = arm_initial_states(stepper, {}), 0.0
+    blocks = []
+    system.rk4_branch_steps = timed
+    try:
+        for tick in range(3000 + 8 * ticks):
+            if tick >= 3000 and (tick - 3000) % ticks == 0:
+                spent[0], begin = 0.0, time.process_time()
+            offset = 0.43 * (tick % 100)
+            commands = {name: [SET_POINTS[name] + offset, SET_POINTS[name] - offset]
+                        for name in arm.names}
+            states = stepper.advance(states, commands, now)
+            stepper.reading(states)
+            now += stepper.interval
+            if tick >= 3000 and (tick - 3000) % ticks == ticks - 1:
+                blocks.append(((time.process_time() - begin) / ticks * 1e6,
+                               spent[0] / ticks * 1e6))
+    finally:
+        system.rk4_branch_steps = kernel
+    return min(blocks)
 
 
 def start(command, namespace, *ros_args):
@@ -172,8 +222,13 @@ def main():
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--rounds', type=int, default=6,
                         help='turns of the group node and the relay (default 6)')
+    parser.add_argument('--ticks', type=int, default=500,
+                        help='ticks in each block of the in-process tick (default 500)')
     args = parser.parse_args()
     count = int(args.seconds * args.rate)
+    tick_us, kernel_us = tick_cost(max(args.ticks, 1))
+    print(f'arm plant tick, 3 joints at 1 kHz: {tick_us:.0f} us CPU, the RK4 kernel '
+          f'{kernel_us:.0f} us of it')
     rclpy.init()
     load = os.getloadavg()[0]
     streams, (plant_cores, plant_rate, plant_mb) = run(count, args.rate, max(args.rounds, 1))
@@ -190,6 +245,9 @@ def main():
     label = (f'3 joints at {args.rate:g} Hz, {args.seconds:g} s in {args.rounds} turns '
              f'with the relay, load average {load:.1f}')
     report.record('bench_arm', [
+        ('arm plant tick in process (ArmStepper.advance + reading), 3 joints at 1 kHz, '
+         'CPU per tick', f'{tick_us:.0f} us', f'the RK4 kernel within it: {kernel_us:.0f} us',
+         f'{tick_us / kernel_us:.2f}x the kernel', '<= 1000 us (a core at 1 kHz)'),
         (f'group_node beside arm_plant_node, {label}: joint_targets -> pressure_commands '
          'p50 / p99', f'{g50:.3f} / {g99:.3f} ms, lost {g_lost}',
          f'bare relay, same executor: {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
