@@ -647,7 +647,10 @@ class Plant:
         Exact in the load's rows; in the pressures' rows the flow's and the volume's
         first-order terms (the solver's Newton iteration needs no more).
         """
-        base = self.rates(y, commands)
+        return self._jacobian(y, self.rates(y, commands))
+
+    def _jacobian(self, y: np.ndarray, base: Rates) -> np.ndarray:
+        """:meth:`jacobian` at ``y``, whose :class:`Rates` are ``base`` (the full search's)."""
         commands = base.commands
         pressure, regulated, x_index, v_index, _ = self._layout
         spec, n = self._spec, self.exponent
@@ -741,7 +744,10 @@ class Plant:
         away: it came to rest on them, 2 mm from where it bounces to.
         """
         base = self.rates(y, commands)
-        eigenvalues = np.linalg.eigvals(self.jacobian(y, base.commands))
+        # (the Jacobian's own rates are these: the same full search at the same state and
+        # commands; the eigenvalues as Python complex numbers, whose abs is the same
+        # hypot as numpy's, at a tenth of a numpy scalar's cost)
+        eigenvalues = np.linalg.eigvals(self._jacobian(y, base)).tolist()
         limits = [2.78 / abs(value) for value in eigenvalues if value != 0.0]
         limits += [1.2 / abs(value.real) for value in eigenvalues if value.real != 0.0]
         ringing = [abs(value) for value in eigenvalues if abs(value.imag) > abs(value.real)]
