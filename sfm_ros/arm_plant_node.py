@@ -134,6 +134,9 @@ class ArmPlantNode(SimulatedNode):
         reference = self._settings['pressure_reference']
         ambient = self._settings['ambient_pressure']
         high = self._settings['supply_pressure']
+        if len(names) == len(values) and self._served_at_once(names, values, reference,
+                                                              ambient, high):
+            return
         served = unknown = False
         for name, value in zip(names, values):
             valve = self._valve_of.get(name)
@@ -160,6 +163,34 @@ class ArmPlantNode(SimulatedNode):
                 del self._refused[name]
         if served:
             self._command_time, self._timed_out = self._time, False
+
+    def _served_at_once(self, names, values, reference, ambient, high) -> bool:
+        """Serve the stream's case at once, as the loop would; False for any other.
+
+        The stream's case: every muscle known, every gauge within [0, supply] (finite,
+        not below ambient: nothing held, nothing refused, nothing said). Any other
+        message is left untouched for the loop, which judges it entry by entry.
+        """
+        valve_of = self._valve_of
+        offset = ambient if reference == 'absolute' else 0.0
+        entries = []
+        for name, value in zip(names, values):
+            valve = valve_of.get(name)
+            gauge = value - offset
+            if valve is None or not 0.0 <= gauge <= high:
+                return False
+            entries.append((valve, gauge))
+        if not entries:
+            return False
+        commands = self._commands
+        for (joint, chamber), gauge in entries:
+            commands[joint][chamber] = gauge
+        if self._refused:                  # served now: their refusals are past
+            for name in list(self._refused):
+                if name in names or name not in valve_of:
+                    del self._refused[name]
+        self._command_time, self._timed_out = self._time, False
+        return True
 
     def _refuse(self, name: str, why: str) -> None:
         if len(self._refused) < 100:       # (hostile names are refusals without end)
