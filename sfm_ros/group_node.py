@@ -110,8 +110,8 @@ class GroupNode(ModelNode):
         self._states_out = self.create_publisher(
             JointState, self.get_parameter('joint_states_topic').value,
             qos_profile_sensor_data)
-        # its one message, filled anew for each update (as _Outgoing's): at two updates
-        # a tick of the arm plant, a new JointState was a tenth of the node's time
+        # its one message, filled anew for each update (as _Outgoing's): a new JointState
+        # was ~15 us of an update's ~160, and the arm plant's every tick is two updates
         self._states_message = JointState(check_fields=False)
         self._paths = {}                 # joint name -> the JointPath it follows
         self._trajectory_why = None      # the last trajectory's unknown names, said
