@@ -34,6 +34,7 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 
 from sfm_core.control.arm import (ARM_PLANT_FILE, Arm, ArmStepper, arm_initial_states,
@@ -95,6 +96,13 @@ class ArmPlantNode(SimulatedNode):
             self._valve_of[joint.extensor] = (joint.name, 1)
         self._muscles = list(self._valve_of)
         self._joint_names = list(self._arm.names)
+        # one message of each kind, filled anew every tick: publish() serializes it
+        # before it returns, and its names and values are the arm's own (rosidl's
+        # per-field checks would find nothing, at 1 kHz)
+        self._pressures_message = MuscleValues(check_fields=False)
+        self._pressures_message.name = self._muscles
+        self._joints_message = JointState(check_fields=False)
+        self._joints_message.name = self._joint_names
         self._restart()
 
     def _restart(self) -> None:
@@ -126,6 +134,9 @@ class ArmPlantNode(SimulatedNode):
         reference = self._settings['pressure_reference']
         ambient = self._settings['ambient_pressure']
         high = self._settings['supply_pressure']
+        if len(names) == len(values) and self._served_at_once(names, values, reference,
+                                                              ambient, high):
+            return
         served = unknown = False
         for name, value in zip(names, values):
             valve = self._valve_of.get(name)
@@ -153,6 +164,34 @@ class ArmPlantNode(SimulatedNode):
         if served:
             self._command_time, self._timed_out = self._time, False
 
+    def _served_at_once(self, names, values, reference, ambient, high) -> bool:
+        """Serve the stream's case at once, as the loop would; False for any other.
+
+        The stream's case: every muscle known, every gauge within [0, supply] (finite,
+        not below ambient: nothing held, nothing refused, nothing said). Any other
+        message is left untouched for the loop, which judges it entry by entry.
+        """
+        valve_of = self._valve_of
+        offset = ambient if reference == 'absolute' else 0.0
+        entries = []
+        for name, value in zip(names, values):
+            valve = valve_of.get(name)
+            gauge = value - offset
+            if valve is None or not 0.0 <= gauge <= high:
+                return False
+            entries.append((valve, gauge))
+        if not entries:
+            return False
+        commands = self._commands
+        for (joint, chamber), gauge in entries:
+            commands[joint][chamber] = gauge
+        if self._refused:                  # served now: their refusals are past
+            for name in list(self._refused):
+                if name in names or name not in valve_of:
+                    del self._refused[name]
+        self._command_time, self._timed_out = self._time, False
+        return True
+
     def _refuse(self, name: str, why: str) -> None:
         if len(self._refused) < 100:       # (hostile names are refusals without end)
             self._refused[name] = why
@@ -175,17 +214,16 @@ class ArmPlantNode(SimulatedNode):
                     f'{error}; it holds its last state')
         stamp = self.now()
         reading = self._stepper.reading(self._states)
-        reference, ambient = (self._settings['pressure_reference'],
-                              self._settings['ambient_pressure'])
-        pressures = MuscleValues(name=self._muscles, value=[
-            # never below ambient from rounding (a chamber at rest at 0 Pa is stepped to
-            # within 1e-10 Pa either side of it, which the group node would refuse)
-            max(reading.pressures[name], 0.0) + (ambient if reference == 'absolute' else 0.0)
-            for name in self._muscles])
+        offset = (self._settings['ambient_pressure']
+                  if self._settings['pressure_reference'] == 'absolute' else 0.0)
+        pressures, gauges = self._pressures_message, reading.pressures
+        # never below ambient from rounding (a chamber at rest at 0 Pa is stepped to
+        # within 1e-10 Pa either side of it, which the group node would refuse)
+        pressures.value = [max(gauges[name], 0.0) + offset for name in self._muscles]
         pressures.header.stamp = stamp
         self._pressures_pub.publish(pressures)
-        joints = JointState(name=self._joint_names, position=list(reading.positions),
-                            velocity=list(reading.velocities))
+        joints = self._joints_message
+        joints.position, joints.velocity = list(reading.positions), list(reading.velocities)
         joints.header.stamp = stamp
         self._joint_pub.publish(joints)
 
@@ -240,8 +278,13 @@ class ArmPlantNode(SimulatedNode):
 
 
 def main(args=None) -> int:
-    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
-    return run(ArmPlantNode, ARM_PLANT_FILE, args)
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with.
+
+    On rclpy's EventsExecutor, as the group node: its 1 kHz timer and its 1 kHz
+    commands cost the SingleThreadedExecutor's wait set rebuilt for each, about as much
+    again as the arm's steps (the arm plant kept 463 of 1000 ticks a second on it).
+    """
+    return run(ArmPlantNode, ARM_PLANT_FILE, args, EventsExecutor)
 
 
 if __name__ == '__main__':
