@@ -527,17 +527,6 @@ class Plant:
             chambers'.
         """
         chambers = len(self.muscles)
-        kind = type(commands)
-        if (kind is tuple or kind is list) and len(commands) == chambers:
-            # the stepper's case at every stage: plain floats, finite, within the range
-            # (held as they are; anything else is judged below, as it always was)
-            low, high = self._command_range
-            for value in commands:
-                if type(value) is not float or not (low <= value <= high
-                                                    and math.isfinite(value)):
-                    break
-            else:
-                return tuple(commands)
         if isinstance(commands, (int, float)):
             values = (float(commands),) * chambers
         else:
@@ -552,7 +541,10 @@ class Plant:
             elif len(values) != chambers:
                 raise ValueError(f'commands: expected {chambers}, got {len(values)}')
         low, high = self._command_range
-        if chambers == 1 and low <= values[0] <= high:
+        for value in values:
+            if not low <= value <= high:         # (a NaN too)
+                break
+        else:
             return values                  # the plain case, at every stage of a step
         held = []
         for index, value in enumerate(values):
