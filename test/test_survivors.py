@@ -24,6 +24,7 @@ from sfm_core.parameter_file import GROUP_NODE_SETTINGS, JOINT_COMMAND_SETTINGS,
 from sfm_core.params import prototype_file
 from sfm_core.plant import GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, LeftModel, \
     Plant, Regulator
+from sfm_core.plant import simulation
 from sfm_core.plant.settings import load_plant, plant_from_settings
 from sfm_core.plant.simulation import ACCURATE_FLOOR, STABILITY_MARGIN, FixedStepper, simulate, \
     step_profile, table_profile
@@ -533,6 +534,29 @@ def test_a_fixed_step_that_is_not_the_interval_divided_by_a_whole_number_is_refu
     with pytest.raises(ValueError) as error:
         FixedStepper(plant, 1e-3, steps=0)
     assert str(error.value) == 'steps = 0: expected a whole number >= 1'
+
+
+def test_an_interval_past_its_most_seams_is_stepped_through_and_the_run_goes_on(
+        muscle, monkeypatch):
+    # 50 g dropped 2 mm onto the fibres crosses up to 3 seams an interval at 1 kHz
+    # (onto the fibres and off, 23 intervals of 300 crossing 2 or more); with at most
+    # one an interval, each interval's rest past it is stepped through at the count of
+    # the side it reached, and the run goes on (the fixed stepper's guard against a
+    # state chattering on a seam, which no other test reaches)
+    plant = Plant(Regulator(VALVE, 0.02), HangingMass(0.05), muscle)
+    start = plant.state([0.0], 0.098)
+    located = simulate(plant, lambda t: 0.0, 0.3, start, method='fixed')
+    monkeypatch.setattr(simulation, 'MAX_SEAMS', 1)
+    stepper, state, most = FixedStepper(plant, 1e-3), start, 0
+    for index in range(60):
+        state, _ = stepper.advance(state, (0.0,), 1e-3 * index)
+        most = max(most, stepper.seams)
+    assert most == 1
+    capped = simulate(plant, lambda t: 0.0, 0.3, start, method='fixed')
+    assert capped.ended is Status.OK, capped.message
+    # (1.5e-5 m and 24 Pa seen: a bounce's second seam stepped through, not located)
+    assert np.max(np.abs(capped.length - located.length)) < 5e-5
+    assert np.min(capped.length[100:]) == pytest.approx(0.098, abs=5e-5)
 
 
 @pytest.mark.parametrize('opening', [0.3, -0.3])
