@@ -288,6 +288,21 @@ def test_a_signal_stops_a_long_command_in_one_line(number):
     assert err.splitlines()[-1] == 'sfm: interrupted'
 
 
+@pytest.mark.parametrize('where', ['signal', 'simplefilter'])
+def test_ctrl_c_as_the_handler_is_set_is_one_line_too(capsys, monkeypatch, where):
+    # the instant the CI run above once hit: Ctrl-C just after the SIGTERM handler was
+    # set, before the command ran (a traceback and exit -2, where one line and 3 are due)
+    import importlib
+    cli = importlib.import_module('sfm_core.cli.main')     # (the package's main is its function)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli.signal if where == 'signal' else cli.warnings, where,
+                        interrupted)
+    assert cli.main(['force', '--pressure', '2bar', '--length', '95mm']) == 3
+    assert capsys.readouterr().err == 'sfm: interrupted\n'
+
+
 def _catches_sigterm(pid: int) -> bool:
     with open(f'/proc/{pid}/status') as status:
         caught = next(line for line in status if line.startswith('SigCgt:'))

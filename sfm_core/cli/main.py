@@ -735,6 +735,16 @@ def _with_output_defaults(args):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 2 bad input, 3 no acceptable answer)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        # Ctrl-C (or SIGTERM) at any instant: in a long sweep, or as the handler is set
+        print('sfm: interrupted', file=sys.stderr)
+        return 3
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    """:func:`main`'s work, a KeyboardInterrupt left to it."""
     logging.basicConfig(level=logging.WARNING, format='sfm: %(message)s', stream=sys.stderr)
     logger.setLevel(logging.INFO)
     try:
@@ -802,8 +812,5 @@ def _run(args) -> int:
     except BrokenPipeError:          # `sfm ... | head`: the reader has what it wanted
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:        # Ctrl-C in a long sweep: no answer, and no traceback
-        print('sfm: interrupted', file=sys.stderr)
-        return 3
     # as the node publishes no force there, a record that does not say the pull is no answer
     return 0 if Status(int(record.status)).pull_known else 3
