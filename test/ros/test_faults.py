@@ -667,8 +667,10 @@ def test_the_muscle_node_killed_and_restarted_while_the_plant_runs(probe, ros_co
         # command_timeout after the plant took the command; on the wall clock, as the
         # group's and the joint's stale tests, 0.1 s more for the command's way there and
         # the word's back (the plant's pressure messages between the two were no count of
-        # its steps: 13, 14 and 18 of the 16 arrived in three runs beside a load of 11-16)
-        assert timeout - period <= safe - last <= timeout + period + 0.1, safe - last
+        # its steps: 13, 14 and 18 of the 16 arrived in three runs beside a load of 11-16);
+        # 0.05 s less below: the last command reaches this probe late by as much where the
+        # probe shares the cores with other tests (0.374 s seen beside three workers)
+        assert timeout - period - 0.05 <= safe - last <= timeout + period + 0.1, safe - last
         held = len(loop.pressures)
         probe.settle(0.5)
         assert len(loop.pressures) > held + 5
