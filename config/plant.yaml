@@ -22,6 +22,8 @@
     initial_pressure: 0.0           # [Pa] gauge, at the start
     dead_volume: 0.0                # [m^3] fittings and end caps (0: none)
     spool_time_constant: 0.0        # [s] the flow valve's spool lag (0: none; valve: flow)
+    tube_length: 0.0                # [m] the supply tube, valve to muscle (0: none)
+    tube_bore: 4.0e-3               # [m] its inner diameter          (tube_length > 0)
     heat_exchange: one              # one (polytropic_exponent), or three (the two below)
     charging_exponent: 1.4          # n of the air flowing in    (heat_exchange: three)
     discharging_exponent: 1.0       # n of the air flowing out   (heat_exchange: three)

@@ -183,6 +183,11 @@ PLANT_NODE_SETTINGS = (
             "(polytropic_exponent, in, out and for the volume's change) or 'three' "
             '(charging_exponent in, discharging_exponent out, polytropic_exponent the '
             "volume's; the air mass a state)", choices=('one', 'three')),
+    Setting('tube_length', 0.0, "each chamber's supply tube from its valve, a lumped line "
+            '(its volume at its own pressure, its inertance and friction) [m] (0: none)',
+            0.0, 100.0),
+    Setting('tube_bore', 4e-3, "the supply tube's inner diameter [m] (tube_length > 0)",
+            1e-4, 0.05),
     Setting('charging_exponent', 1.4, 'the polytropic exponent of the air flowing in [1] '
             '(heat_exchange: three)', 1.0, 1.4),
     Setting('discharging_exponent', 1.0, 'the polytropic exponent of the air flowing out '

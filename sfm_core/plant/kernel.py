@@ -23,7 +23,12 @@ position x:
   Hurmuzlu's three coefficients; all n by default), and dm/dt = q where the air mass m
   is a state;
 * a flow valve's spool, where it has one: its opening o_i follows the command with a
-  first-order lag, do/dt = (u - o) / tau_s, and the valve passes o where it would pass u.
+  first-order lag, do/dt = (u - o) / tau_s, and the valve passes o where it would pass u;
+* a supply tube, where it has one (:func:`line_loss`): the valve fills the tube's volume
+  V_t = pi d^2 L / 4, isothermal at its own pressure P_t, dP_t/dt = R T (q - w) / V_t,
+  and the tube's air w_i [kg/s], a state, flows on into the chamber, its inertance
+  pushed by the difference of the two pressures less the friction's loss,
+  dw/dt = (A / L) (P_t - P - loss(w)): the chamber is filled by w, not by q.
 
 The load, where it moves, obeys M x'' = bias - sum_i slope_i F_i - c x' - k (x - x_k):
 a hanging mass (bias M g, slope 1) or the joint (bias the load torque, slopes -r, +r,
@@ -50,6 +55,10 @@ LAMINAR_RATIO: Final = 0.999
 #: The specific gas constant of dry air [J/(kg K)].
 AIR_GAS_CONSTANT: Final = 287.058
 _HALF_PI: Final = 0.5 * math.pi
+#: The laminar friction factor's constant, f = 64 / Re (Hagen-Poiseuille).
+LAMINAR_FRICTION: Final = 64.0
+#: Blasius's turbulent friction factor for a smooth tube, f = 0.3164 Re^-0.25.
+BLASIUS_FRICTION: Final = 0.3164
 #: A muscle point's values (:func:`chamber_point`).
 Point = tuple[int, float, float, float, float, float, float, float]
 
@@ -237,6 +246,32 @@ def polytropic_rate(exponent: float, gas: float, mass_flow: float, absolute: flo
     return exponent * (gas * mass_flow - absolute * volume_per_length * length_rate) / capacity
 
 
+def line_loss(laminar: float, turbulent: float, flow: float, density: float) -> float:
+    """The friction's pressure loss [Pa] of a mass flow [kg/s] along the supply tube.
+
+    Hagen-Poiseuille's laminar loss a |w| / rho and Blasius's turbulent one
+    b |w|^1.75 / rho, blended as the 4-norm of the two, (a^4 + b^4 |w|^3)^(1/4) w / rho:
+    smooth in w (no seam at the transition, near Re = 1190 where the two meet, for the
+    integrators to stop at), 19 % above the larger there and within 0.01 % of it below
+    Re 88 and above Re 1.6e4. ``laminar`` a = 32 mu L / (A d^2), ``turbulent`` b
+    = 0.3164 (A mu / d)^(1/4) L / (2 d A^2) [SI], ``density`` rho the air's mean in the
+    tube [kg/m^3].
+    """
+    size = flow if flow >= 0.0 else -flow
+    laminar2 = laminar * laminar
+    turbulent2 = turbulent * turbulent
+    return flow * math.sqrt(math.sqrt(laminar2 * laminar2 + turbulent2 * turbulent2
+                                      * size * size * size)) / density
+
+
+def line_loss_slope(laminar: float, turbulent: float, flow: float, density: float) -> float:
+    """The slope d loss / dw [Pa s/kg] of :func:`line_loss` at the flow ``flow`` [kg/s]."""
+    size = flow if flow >= 0.0 else -flow
+    fourth = laminar ** 4 + turbulent ** 4 * size * size * size
+    return (fourth + 0.75 * turbulent ** 4 * size * size * size) / (
+        fourth ** 0.75 * density)
+
+
 # -- the plant ------------------------------------------------------------------------
 
 class PlantSpec:
@@ -245,8 +280,10 @@ class PlantSpec:
     The state's layout: the chambers' gauge pressures, the regulators' outputs (where
     ``regulated``) or the flow valves' spool openings (where ``spooled``), the load's
     position and velocity, the air each chamber drew, and its air mass (where
-    ``tracks_air``). ``dead_volume``, ``spool_time_constant`` and the two flow
-    exponents 0 are the plant without them, to the bit.
+    ``tracks_air``), then, where it has a supply tube (``tube_length`` > 0), each
+    tube's gauge pressure and its air's mass flow into the chamber. ``dead_volume``,
+    ``spool_time_constant``, the two flow exponents and ``tube_length`` 0 are the plant
+    without them, to the bit.
     Not to be changed once built.
     """
 
@@ -258,7 +295,8 @@ class PlantSpec:
                  exponent: float, gravity_torque: float = 0.0,
                  gravity_offset: float = 0.0, dead_volume: float = 0.0,
                  spool_time_constant: float = 0.0, charging_exponent: float = 0.0,
-                 discharging_exponent: float = 0.0) -> None:
+                 discharging_exponent: float = 0.0, tube_length: float = 0.0,
+                 tube_bore: float = 0.0, viscosity: float = 0.0) -> None:
         self.constants = constants          # each muscle's ModelConstants
         self.offsets = offsets              # l_i = offset_i + slope_i x  [m]
         self.slopes = slopes                # dl_i/dx  [1] or [m/rad]
@@ -292,7 +330,19 @@ class PlantSpec:
         self.chambers = chambers
         self.position_index = chambers * (2 if regulated or self.spooled else 1)
         self.air_index = self.position_index + 2 + chambers
-        self.size = self.air_index + (chambers if self.tracks_air else 0)
+        #: a supply tube between valve and chamber: its pressures and flows are states
+        self.tubed = tube_length > 0.0
+        area = 0.25 * math.pi * tube_bore * tube_bore
+        self.tube_volume = area * tube_length          # V_t [m^3]
+        self.inertance = area / tube_length if self.tubed else 0.0  # A / L [m]
+        # the friction's coefficients of :func:`line_loss` (mu the air's viscosity)
+        self.laminar = (32.0 * viscosity * tube_length / (area * tube_bore * tube_bore)
+                        if self.tubed else 0.0)
+        self.turbulent = (BLASIUS_FRICTION * (area * viscosity / tube_bore) ** 0.25
+                          * tube_length / (2.0 * tube_bore * area * area)
+                          if self.tubed else 0.0)
+        self.tube_index = self.air_index + (chambers if self.tracks_air else 0)
+        self.size = self.tube_index + (2 * chambers if self.tubed else 0)
 
 
 def valve_flow(s: PlantSpec, command: float, chamber: float, output: float) -> float:
@@ -393,9 +443,11 @@ def plant_rates(s: PlantSpec, y: list[float], commands: list[float], angles: lis
         angles[i] = point[7]
         absolute = p + ambient
         command = commands[i]
+        # the valve feeds the tube where there is one, else the chamber
+        fed = y[s.tube_index + i] + ambient if s.tubed else absolute
         if s.regulated:
             output = y[chambers + i] + ambient
-            flow = valve_flow(s, command, absolute, output)
+            flow = valve_flow(s, command, fed, output)
             dy[chambers + i] = (command - y[chambers + i]) / s.time_constant
             drawing = flow if flow > 0.0 else 0.0
         else:
@@ -405,10 +457,23 @@ def plant_rates(s: PlantSpec, y: list[float], commands: list[float], angles: lis
                 opening = y[chambers + i]
                 dy[chambers + i] = (command - opening) / s.spool_time_constant
                 command = opening
-            flow = valve_flow(s, command, absolute, output)
+            flow = valve_flow(s, command, fed, output)
             drawing = flow if command > 0.0 else 0.0
         if branches is not None:
-            branches.append(branch_code(point, flow_regime(s, command, absolute, output)))
+            branches.append(branch_code(point, flow_regime(s, command, fed, output)))
+        valve = flow
+        if s.tubed:
+            # the tube, isothermal (a thin wall's air at the wall's temperature), holds
+            # P_t V_t / (R T); its air flows on by its inertance against its friction
+            line = y[s.tube_index + chambers + i]
+            density = (fed + absolute) / (2.0 * gas)
+            tube_rate = gas * (valve - line) / s.tube_volume
+            if not -math.inf < tube_rate < math.inf:
+                return dy, i, _INVALID_INPUT      # a tube below 0 Pa absolute
+            dy[s.tube_index + i] = tube_rate
+            dy[s.tube_index + chambers + i] = s.inertance * (
+                fed - absolute - line_loss(s.laminar, s.turbulent, line, density))
+            flow = line
         # the dead volume (rigid, at the chamber's pressure) adds to the capacity only;
         # the flow's heat by its way's exponent, n_q R T q (a factor exactly 1 where
         # it is the volume's n)
@@ -421,7 +486,7 @@ def plant_rates(s: PlantSpec, y: list[float], commands: list[float], angles: lis
             # no volume to fill (a length of 1e-310 m), or none the rate fits in
             return dy, i, _INVALID_INPUT
         dy[i] = rate
-        dy[drawn + i] = drawing
+        dy[drawn + i] = drawing                # (the valve's, from the supply)
         generalised += slope * point[1]
         if points is not None:
             points.append((point[0], point[1], point[2], point[3], volume, point[5],

@@ -77,7 +77,8 @@ def plant_from_settings(values) -> Plant:
                                  settings['spring_stiffness'], settings['spring_length']))
     return Plant(valve, load, muscle, settings['temperature'],
                  settings['polytropic_exponent'], settings['ambient_pressure'],
-                 settings['dead_volume'], *exponents)
+                 settings['dead_volume'], *exponents, settings['tube_length'],
+                 settings['tube_bore'])
 
 
 def initial_state(plant: Plant, values) -> tuple[np.ndarray, list[float]]:

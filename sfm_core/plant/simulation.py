@@ -357,6 +357,8 @@ class Trace:
         Why it ended where it did.
     air_mass : ndarray [kg], (samples, chambers), or None
         Each chamber's air mass, where the plant tracks it (:attr:`Plant.tracks_air`).
+    tube_pressure : ndarray [Pa], (samples, chambers), or None
+        Each supply tube's gauge pressure, where the plant has tubes (:attr:`Plant.tubed`).
     """
 
     time: np.ndarray
@@ -372,6 +374,7 @@ class Trace:
     ended: Status = Status.OK
     message: str = 'reached the end'
     air_mass: np.ndarray | None = None
+    tube_pressure: np.ndarray | None = None
 
     def columns(self, names: Sequence[str] = ('flexor', 'extensor')) -> dict[str, np.ndarray]:
         """The series as named columns with units (``pressure_Pa``, ...), for CSV files."""
@@ -408,10 +411,11 @@ def _trace(plant: Plant, times, states, command, ended=Status.OK,
     states = np.asarray(states).reshape(len(times), plant.size)
     air = states[:, drawn].sum(axis=1) / REFERENCE_DENSITY * 1e3
     mass = states[:, plant.air_slice].copy() if plant.tracks_air else None
+    tube = states[:, plant.tube_slice].copy() if plant.tubed else None
     return Trace(np.asarray(times, dtype=float), rows['command'], rows['pressure'],
                  rows['force'], rows['length'], states[:, x_index].copy(),
                  states[:, v_index].copy(), rows['mass_flow'], air, status, ended, message,
-                 mass)
+                 mass, tube)
 
 
 # -- command profiles ----------------------------------------------------------------
@@ -681,4 +685,7 @@ def _scales(plant, y0):
     scale[drawn] = scale[plant.air_slice] = (
         1e5 * math.pi * reference.end_cap_radius ** 2 * reference.initial_length / (
             AIR_GAS_CONSTANT * plant.temperature))
+    # a tube's pressure as a chamber's; its flow as that air in 10 ms
+    scale[plant.tube_slice] = 1e5
+    scale[plant.line_slice] = 100.0 * scale[drawn][0]
     return scale

@@ -12,6 +12,8 @@ is a vector of
     drawn     a_i   the air each chamber has drawn from the supply [kg]
     air       m_i   each chamber's air mass [kg] (where the flow has exponents of its
                     own: charging_exponent or discharging_exponent given)
+    tube      P_t_i each supply tube's gauge pressure [Pa] (a tube only: tube_length > 0)
+    line      w_i   the mass flow [kg/s] from each tube into its chamber (a tube only)
 
 and its rates follow from the static model at each instant (:func:`sfm_core.plant.chamber.
 muscle_point`): the valve's ISO 6358-1 flow fills the chamber, the pressure's rate is
@@ -53,7 +55,8 @@ from .chamber import (AIR_GAS_CONSTANT, AMBIENT_PRESSURE, DEFAULT_EXPONENT, ROOM
 from ..joint import JointParameters
 from ..params import MuscleParameters
 from .kernel import (PlantSpec, branch_code, chamber_point, flow_regime, plant_rates,
-                     polytropic_rate, rk4_branch_steps, rk4_steps, valve_flow)
+                     line_loss, line_loss_slope, polytropic_rate, rk4_branch_steps,
+                     rk4_steps, valve_flow)
 from ..results import STATUS_OF_CODE, Status
 from .valves import Conductance, conductance
 
@@ -74,6 +77,15 @@ def checked(name: str, value: float, unit: str, low: float = 0.0, strict: bool =
             bound += f' and <= {high:g}'
         raise ValueError(f'{name} = {value!r} {unit}: expected a finite number {bound}')
     return float(value)
+
+
+def air_viscosity(temperature: float) -> float:
+    """The air's dynamic viscosity mu [Pa s] at ``temperature`` [K], by Sutherland's law.
+
+    mu = 1.716e-5 (T / 273.15)^1.5 (273.15 + 110.4) / (T + 110.4): 1.81e-5 Pa s at
+    293.15 K.
+    """
+    return 1.716e-5 * (temperature / 273.15) ** 1.5 * (273.15 + 110.4) / (temperature + 110.4)
 
 
 # -- valves -------------------------------------------------------------------------
@@ -306,6 +318,16 @@ class Plant:
         given, P (V + V_d) / (R T) is not the air mass, which becomes a state of its own,
         dm/dt = q (from P (V + V_d) / (R T) at the start: the air at the plant's
         temperature). None, the default, is ``exponent``'s, and no air-mass state.
+    tube_length : float [m]
+        L in [0, 100] of each chamber's supply tube from its valve: a lumped line
+        (:mod:`sfm_core.plant.kernel`), the tube's volume pi d^2 L / 4 a chamber of its
+        own, isothermal at its own pressure, which the valve fills, and the tube's air
+        flowing on into the muscle by its inertance (A / L) against Hagen-Poiseuille's
+        and Blasius's friction. Its pressure and that flow are states. 0, the default,
+        is no tube: the valve at the muscle.
+    tube_bore : float [m]
+        d in (0, 0.05] of the tube (4 mm, the default, a common pneumatic tube's);
+        read where ``tube_length`` > 0.
 
     Raises
     ------
@@ -323,6 +345,8 @@ class Plant:
     dead_volume: float = 0.0
     charging_exponent: float | None = None
     discharging_exponent: float | None = None
+    tube_length: float = 0.0
+    tube_bore: float = 4e-3
     muscles: tuple = field(init=False, repr=False, compare=False)
     _layout: tuple = field(init=False, repr=False, compare=False)
     _command_range: tuple = field(init=False, repr=False, compare=False)
@@ -348,6 +372,8 @@ class Plant:
         for name in ('charging_exponent', 'discharging_exponent'):
             if getattr(self, name) is not None:
                 checked(name, getattr(self, name), '', low=1.0, strict=False, high=1.4)
+        checked('tube_length', self.tube_length, 'm', strict=False, high=100.0)
+        checked('tube_bore', self.tube_bore, 'm', high=0.05)
         object.__setattr__(self, 'muscles', muscles)
         object.__setattr__(self, '_command_range', self.valve.command_range())
         object.__setattr__(self, '_spec', self._flattened())
@@ -377,7 +403,8 @@ class Plant:
                          self.regulated, *valve.conductance,
                          valve.supply_pressure + self.ambient, time_constant, self.ambient,
                          self.temperature, self.exponent, *gravity, self.dead_volume, spool,
-                         self.charging_exponent or 0.0, self.discharging_exponent or 0.0)
+                         self.charging_exponent or 0.0, self.discharging_exponent or 0.0,
+                         self.tube_length, self.tube_bore, air_viscosity(self.temperature))
 
     # -- the state vector's layout ----------------------------------------------------
     @property
@@ -408,7 +435,23 @@ class Plant:
     @property
     def air_slice(self) -> slice:
         """Where the chambers' air masses [kg] lie in the state (empty where not tracked)."""
-        return slice(self._spec.air_index, self._spec.size)
+        return slice(self._spec.air_index, self._spec.tube_index)
+
+    @property
+    def tubed(self) -> bool:
+        """Whether each chamber has a supply tube (whose pressures and flows are states)."""
+        return self._spec.tubed
+
+    @property
+    def tube_slice(self) -> slice:
+        """Where the tubes' gauge pressures [Pa] lie in the state (empty without tubes)."""
+        start = self._spec.tube_index
+        return slice(start, start + (self.chambers if self.tubed else 0))
+
+    @property
+    def line_slice(self) -> slice:
+        """Where the tubes' mass flows [kg/s] into the chambers lie (empty without tubes)."""
+        return slice(self.tube_slice.stop, self._spec.size)
 
     def _slices(self):
         """The state's parts as the compiled rates lay them out (:class:`PlantSpec`)."""
@@ -440,8 +483,9 @@ class Plant:
 
         The regulators' outputs start at the chambers' pressures, a spool's opening at
         ``openings`` (closed, 0, by default), the air drawn at 0, a tracked air mass at
-        P (V + V_d) / (R T) (NaN beyond the model). ``position`` is the isometric length
-        where the load fixes it, else required.
+        P (V + V_d) / (R T) (NaN beyond the model), a supply tube at its chamber's
+        pressure with no flow. ``position`` is the isometric length where the load fixes
+        it, else required.
         """
         pressures = [float(p) for p in np.atleast_1d(pressures)]
         if len(pressures) != self.chambers:
@@ -465,8 +509,9 @@ class Plant:
                                          + self.dead_volume)
                    / (AIR_GAS_CONSTANT * self.temperature)
                    for p, length, m in zip(pressures, lengths, self.muscles)]
+        tube = [*pressures, *[0.0] * self.chambers] if self.tubed else []
         return np.array([*pressures, *regulated, position, float(velocity),
-                         *[0.0] * self.chambers, *air])
+                         *[0.0] * self.chambers, *air, *tube])
 
     def at_rest(self, pressures: Sequence[float]) -> np.ndarray:
         """The state at rest under the load at these gauge ``pressures`` [Pa].
@@ -598,7 +643,8 @@ class Plant:
             output = y[k + i] + ambient if self.regulated else math.nan
             if self.spooled:
                 command = y[k + i]          # the valve passes the spool's opening
-            regime = flow_regime(spec, command, y[i] + ambient, output)
+            fed = y[spec.tube_index + i] if self.tubed else y[i]   # the valve's downstream
+            regime = flow_regime(spec, command, fed + ambient, output)
             codes.append(branch_code((int(point.status), *point[:6], 0.0), regime))
         return codes
 
@@ -643,7 +689,14 @@ class Plant:
             absolute = float(y[pressure][i]) + self.ambient
             upstream = float(y[regulated][i]) if self.regulated else None
             command = float(y[regulated][i]) if self.spooled else commands[i]
-            per_chamber, per_output = self._flow_slopes(command, absolute, upstream)
+            # the valve's flow at its downstream side: the tube's, where there is one
+            fed = float(y[spec.tube_index + i]) + self.ambient if spec.tubed else absolute
+            per_fed, per_output = self._flow_slopes(command, fed, upstream)
+            if spec.tubed:
+                per_chamber = self._tube_rows(jac, y, i, absolute, fed, per_fed, per_output)
+                per_output = 0.0                   # the valve fills the tube, not the chamber
+            else:
+                per_chamber = per_fed
             if spec.tracks_air:
                 jac[spec.air_index + i, i] = per_chamber
                 if self.regulated or self.spooled:
@@ -655,6 +708,12 @@ class Plant:
             # slopes are its values at a unit of each
             chamber = (absolute, point.volume + spec.dead_volume, point.volume_per_pressure,
                        point.volume_per_length)
+            if spec.tubed:
+                # the chamber is filled by the tube's flow, a state: its column
+                line = spec.tube_index + self.chambers + i
+                if spec.tracks_air:
+                    jac[spec.air_index + i, line] = 1.0
+                jac[i, line] = polytropic_rate(n, gas, ratio, *chamber, 0.0)
             jac[i, i] = polytropic_rate(n, gas, per_chamber, *chamber, 0.0)
             if self.regulated or self.spooled:
                 lag = (self.valve.time_constant if self.regulated
@@ -679,6 +738,33 @@ class Plant:
             jac[v_index, x_index] = -per_position / spec.inertia
             jac[v_index, v_index] = -spec.damping / spec.inertia
         return jac
+
+    def _tube_rows(self, jac, y, i: int, absolute: float, fed: float, per_fed: float,
+                   per_output: float) -> float:
+        """Chamber ``i``'s tube's rows of the Jacobian; the chamber's flow's dq/dP (0).
+
+        The tube's pressure rate R T (q - w) / V_t, the valve's flow q at the tube's
+        pressure (``per_fed``, and ``per_output`` of the regulator's output or the
+        spool's opening); the line's (A / L) (P_t - P - loss(w)), the loss in 1 / rho
+        with rho in P_t + P.
+        """
+        spec, k = self._spec, self.chambers
+        gas = AIR_GAS_CONSTANT * self.temperature
+        tube, line = spec.tube_index + i, spec.tube_index + k + i
+        jac[tube, tube] = gas * per_fed / spec.tube_volume
+        if self.regulated or self.spooled:
+            jac[tube, k + i] = gas * per_output / spec.tube_volume
+        jac[tube, line] = -gas / spec.tube_volume
+        flow = float(y[line])
+        density = (fed + absolute) / (2.0 * gas)
+        # the loss is 1 / rho of the flow's, rho in P_t + P: d loss / dP = -loss / (P_t + P)
+        per_pressure = -line_loss(spec.laminar, spec.turbulent, flow, density) / (
+            fed + absolute)
+        jac[line, tube] = spec.inertance * (1.0 - per_pressure)
+        jac[line, i] = spec.inertance * (-1.0 - per_pressure)
+        jac[line, line] = -spec.inertance * line_loss_slope(spec.laminar, spec.turbulent,
+                                                            flow, density)
+        return 0.0
 
     def _flow_slopes(self, command, chamber, upstream):
         """dq/dP of the chamber, and dq/dP of the regulator's output or dq/do of a spool.
