@@ -15,8 +15,10 @@ import pytest
 
 from sfm_core import Status, solve_length
 from sfm_core.cli import main
-from sfm_core.plant import (GRAVITY, FlowValve, HangingMass, Isometric, Plant, Regulator,
-                            simulate, step_profile)
+from sfm_core.plant import (GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, Plant,
+                            Regulator, simulate, step_profile, table_profile)
+from sfm_core.joint import load_joint
+from sfm_core.plant.feedforward import flow_feedforward, joint_flow_feedforward
 from sfm_core.plant.chamber import AIR_GAS_CONSTANT, muscle_point
 from sfm_core.plant.kernel import line_loss, line_loss_slope
 from sfm_core.plant.settings import load_plant, plant_from_settings
@@ -306,6 +308,55 @@ def test_the_fixed_step_follows_the_stiff_solution_through_a_tube(prototype):
     assert np.max(np.abs(fixed.pressure - stiff.pressure)) < 10.0
     assert np.max(np.abs(fixed.tube_pressure - stiff.tube_pressure)) < 10.0
     assert np.max(np.abs(fixed.length - stiff.length)) < 1e-6
+
+
+# -- the feed-forward: the tube's volume known, its line left out ------------------------
+
+def _tracking(plant, ff):
+    """The rms error [N] of the pull behind the feed-forward's target, no feedback."""
+    trace = simulate(plant, table_profile(ff.time, ff.command), ff.time[-1],
+                     ff.initial_state(plant), method='fixed')
+    assert trace.ended is Status.OK, trace.message
+    return float(np.sqrt(np.mean((trace.force[:, 0] - ff.force) ** 2)))
+
+
+def test_the_feed_forward_knows_the_tubes_volume_and_leaves_out_its_line(prototype):
+    # the example target (150 +- 100 N at 1 Hz, isometric at 95 mm) through 1 m of 4 mm
+    # tube: the feed-forward that fills the tube's volume too is followed far closer
+    # than today's, and the line it leaves out (loss, inertance) is what remains
+    time = np.arange(0.0, 2.0 + 5e-4, 1e-3)
+    force = 150.0 + 100.0 * np.sin(2.0 * np.pi * time)
+    rms = np.sqrt(np.mean(force ** 2))
+    today = Plant(FlowValve(VALVE, 6e5), Isometric(0.095), prototype)
+    plant = Plant(FlowValve(VALVE, 6e5), Isometric(0.095), prototype, tube_length=LENGTH)
+    ff = flow_feedforward(plant, time, force)
+    unaware = flow_feedforward(today, time, force)
+    assert np.all(np.isfinite(ff.command)) and not ff.saturated.any()
+    # the valve's flow is the chamber's and the tube's, V_t dp/dt / (R T)
+    gas = AIR_GAS_CONSTANT * plant.temperature
+    assert ff.mass_flow == pytest.approx(unaware.mass_flow + tube_volume(plant)
+                                         * ff.pressure_rate / gas, rel=1e-9, abs=1e-15)
+    aware, blind = _tracking(plant, ff) / rms, _tracking(plant, unaware) / rms
+    print(f'\n1 m tube, rms/rms(F): aware {aware:.2g}, unaware {blind:.2g}')
+    assert aware < 0.25 * blind
+    assert aware > _tracking(today, unaware) / rms       # the line is left out
+
+
+def test_the_joints_feed_forward_asks_for_each_tubes_air_too():
+    joint = load_joint()
+    time = np.arange(0.0, 1.0 + 5e-4, 1e-3)
+    angle = 0.1 * np.sin(np.pi * time)
+    load = JointLoad(joint, 2e-4, 0.02, 0.5)
+    today = joint_flow_feedforward(Plant(FlowValve(VALVE, 6e5), load), time, angle, 20.0)
+    plant = Plant(FlowValve(VALVE, 6e5), load, tube_length=0.5, tube_bore=3e-3)
+    ff = joint_flow_feedforward(plant, time, angle, 20.0)
+    gas = AIR_GAS_CONSTANT * plant.temperature
+    for mine, theirs in ((ff.flexor, today.flexor), (ff.extensor, today.extensor)):
+        assert np.all(np.isfinite(mine.command))
+        assert mine.mass_flow == pytest.approx(theirs.mass_flow + tube_volume(plant)
+                                               * mine.pressure_rate / gas, rel=1e-9,
+                                               abs=1e-15)
+    assert ff.initial_state(plant).shape == (plant.size,)
 
 
 # -- the settings: the file, the command line ------------------------------------------

@@ -12,9 +12,13 @@ model inverts into the opening o it needs (:func:`sfm_core.plant.valves.
 flow_valve_command`): saturated at +-1 where the valve, fully open, gives less. A
 valve with a spool (its opening lags the command, do/dt = (u - o) / tau_s) is commanded
 u = o + tau_s do/dt, the lag's exact inverse, do/dt by second-order differences of o:
-saturated where that leaves [-1, 1]. What it leaves out: nothing of the plant's rig
-(which has no tube); at a sample where the opening changes side (the flow turns),
-do/dt spans a kink.
+saturated where that leaves [-1, 1]. A supply tube (``tube_length`` > 0) is taken
+quasi-statically: its volume V_t at the chamber's pressure, isothermal, asks the valve
+for V_t dp/dt / (R T) more, the valve's flow at the chamber's pressure. What it leaves
+out: the tube's line, its friction's loss and its inertance (the valve sees the tube's
+pressure, which leads the chamber's while it fills, and the line delays and rings:
+no time shift compensates it here); at a sample where the opening changes side (the
+flow turns), do/dt spans a kink.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ class FeedForward(NamedTuple):
     pressure, pressure_rate : ndarray [Pa], [Pa/s]
         The gauge pressure that pulls the target there, and its rate.
     mass_flow : ndarray [kg/s]
-        Into the chamber.
+        The valve's: into the chamber, and into its tube where it has one.
     command : ndarray [1]
         The valve's u in [-1, 1] (NaN where no pressure pulls the target).
     saturated : ndarray of bool
@@ -103,12 +107,14 @@ def valve_command_at(plant: Plant, pressure: float, pressure_rate: float, length
 
     At the gauge ``pressure`` [Pa] rising at ``pressure_rate`` [Pa/s], the muscle at
     ``length`` [m] moving at ``length_rate`` [m/s]: q from the chamber's balance with
-    the plant's dead volume (the module's docstring), the opening from the plant's
+    the plant's dead volume and its tube's volume (the module's docstring: the tube's
+    line left out), the opening from the plant's
     :class:`FlowValve` (saturated at +-1; the command itself where it has no spool).
     NaN where the state has no volume.
     """
     gas = AIR_GAS_CONSTANT * plant.temperature
     n, ambient = plant.exponent, plant.ambient
+    tube = 0.25 * math.pi * plant.tube_bore ** 2 * plant.tube_length if plant.tubed else 0.0
     point = muscle_point(plant.muscle, pressure, length)
     absolute = pressure + ambient
     capacity = point.volume + plant.dead_volume + n * absolute * point.volume_per_pressure
@@ -118,6 +124,8 @@ def valve_command_at(plant: Plant, pressure: float, pressure_rate: float, length
     # 1 where it is the volume's n)
     charging, discharging = plant.flow_exponents
     flow *= n / (charging if flow > 0.0 else discharging)
+    # the tube's air at the chamber's pressure, isothermal (its line left out)
+    flow += tube * pressure_rate / gas
     valve = plant.valve
     return flow, flow_valve_command(valve.conductance, flow, valve.supply_pressure + ambient,
                                     absolute, ambient, plant.temperature)
@@ -307,7 +315,8 @@ def joint_flow_feedforward(plant: Plant, time: Sequence[float], angle: Sequence[
             lengths, (state.flexor, state.extensor)):
         single = Plant(plant.valve, Isometric(muscle.initial_length), muscle,
                        plant.temperature, plant.exponent, plant.ambient, plant.dead_volume,
-                       plant.charging_exponent, plant.discharging_exponent)
+                       plant.charging_exponent, plant.discharging_exponent,
+                       plant.tube_length, plant.tube_bore)
         pressure = np.asarray(pressure, dtype=float)
         length = np.asarray(length, dtype=float)
         pressure_rate = np.gradient(pressure, time, edge_order=2)
