@@ -293,8 +293,9 @@ def plot_joint_region(regions, path, title='') -> Path:
 def plot_trace(trace, path, title='') -> Path:
     """A simulation's time series (:class:`sfm_core.plant.simulation.Trace`): four panels.
 
-    The chambers' gauge pressures [bar], the pulls [N], the lengths [mm] and the mass
-    flows [g/s] over time [s], one line per chamber.
+    The chambers' gauge pressures [bar] (and their supply tubes', dashed, where the
+    plant has tubes), the pulls [N], the lengths [mm] and the mass flows into the
+    chambers [g/s] over time [s], one line per chamber.
     """
     plt = _pyplot()
     figure, panels = plt.subplots(4, 1, figsize=(7.0, 8.0), sharex=True)
@@ -304,6 +305,11 @@ def plot_trace(trace, path, title='') -> Path:
     for axes, (values, label) in zip(panels, series):
         for column, name in enumerate(names):
             axes.plot(trace.time, values[:, column], label=name)
+        if axes is panels[0] and getattr(trace, 'tube_pressure', None) is not None:
+            for column, name in enumerate(names):
+                axes.plot(trace.time, trace.tube_pressure[:, column] / BAR, '--',
+                          label=f"{name}'s supply tube")
+            axes.legend(loc='lower right', fontsize='small', frameon=False)
         axes.set_ylabel(label)
         axes.grid(True, alpha=0.3)
     panels[-1].set_xlabel('time [s]')
