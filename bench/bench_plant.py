@@ -77,13 +77,16 @@ def simulation_rows():
               [0.0], step_profile(0.0, 1e5, 0.1))]
     # the rig's parts are a flow valve's (its spool): today's flow valve beside them
     flow = conductance(4e-9, 0.3)
-    for label, spool, dead, exponents in (
+    # (every part: 10 cm^3 dead volume, a 5 ms spool, the three exponents and 1 m of
+    # 4 mm supply tube)
+    for label, spool, dead, extra in (
             ('today', 0.0, 0.0, {}),
             ('every part of the rig on', 5e-3, 1e-5,
-             {'charging_exponent': 1.4, 'discharging_exponent': 1.0})):
+             {'charging_exponent': 1.4, 'discharging_exponent': 1.0, 'tube_length': 1.0,
+              'tube_bore': 4e-3})):
         cases.append((f'2 kg on a flow valve, a 2 Hz sine of u, {label}',
                       Plant(FlowValve(flow, 6e5, spool), HangingMass(2.0, 50.0), muscle,
-                            dead_volume=dead, **exponents), [5e4],
+                            dead_volume=dead, **extra), [5e4],
                       sine_profile(0.0, 0.3, 2.0)))
     rows = []
     for name, plant, start, profile in cases:
