@@ -182,6 +182,8 @@ LANDS = {
     'spool_time_constant': lambda p: p.valve.spool_time_constant,
     'charging_exponent': lambda p: p.charging_exponent,
     'discharging_exponent': lambda p: p.discharging_exponent,
+    'tube_length': lambda p: p.tube_length,
+    'tube_bore': lambda p: p.tube_bore,
 }
 #: The settings a plant does not hold, and who takes them.
 ELSEWHERE = {'muscle_file', 'joint_file', 'valve', 'load',     # choose what is built
