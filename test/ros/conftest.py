@@ -1,16 +1,28 @@
 """Fixtures of the ROS tests: the node as its own process, and a probe node to talk to it.
 
-Each test run gets its own ROS_DOMAIN_ID and keeps discovery on this machine, so that
-parallel or leftover processes do not cross-talk. Waits are on events (a message, a
+Each test run, and each of its pytest-xdist workers (scripts/test runs four), gets its own
+ROS_DOMAIN_ID and keeps discovery on this machine, so that parallel or leftover processes
+do not cross-talk. Waits are on events (a message, a
 matched subscription, a service), bounded by generous timeouts, never on sleeps.
 """
 
 import os
+import zlib
 
 import pytest
 
+
+def _domain_id() -> int:
+    """This process's ROS domain: 1-100, and a worker's differs from its run's others."""
+    worker = os.environ.get('PYTEST_XDIST_WORKER')          # gw0, gw1, ...
+    if worker is None:
+        return 1 + os.getpid() % 100
+    run = zlib.crc32(os.environ.get('PYTEST_XDIST_TESTRUNUID', '').encode())
+    return 1 + (run % 25) * 4 + int(worker[2:]) % 4
+
+
 # before rclpy is imported anywhere: this process and the node share the domain
-os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
+os.environ['ROS_DOMAIN_ID'] = str(_domain_id())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402

@@ -2,6 +2,7 @@
 
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -212,9 +213,22 @@ def start_ros2cli_build() -> None:
         return
     log = tempfile.TemporaryFile(mode='w+')
     _ros2cli_build['process'] = subprocess.Popen(
-        ['bash', str(ROS2CLI_SOURCES / 'build.sh'), str(ROS2CLI_BUILT), str(ROOT)],
-        stdout=log, stderr=subprocess.STDOUT, text=True)
+        ros2cli_build_command(), stdout=log, stderr=subprocess.STDOUT, text=True)
     _ros2cli_build['log'] = log
+
+
+def ros2cli_build_command() -> list[str]:
+    """The build's command, under a lock where flock(1) is: pytest-xdist's workers share it.
+
+    The build script reuses a finished build at once; two at the same time into one
+    folder would each write it.
+    """
+    build = ['bash', str(ROS2CLI_SOURCES / 'build.sh'), str(ROS2CLI_BUILT), str(ROOT)]
+    flock = shutil.which('flock')
+    if flock is None:
+        return build
+    ROS2CLI_BUILT.parent.mkdir(parents=True, exist_ok=True)
+    return [flock, str(ROS2CLI_BUILT.parent / '.ros2cli.lock')] + build
 
 
 def ros2cli_build_result(timeout: float = 900.0):

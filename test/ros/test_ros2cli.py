@@ -23,7 +23,7 @@ from std_msgs.msg import Float64
 from sfm_core import load_parameters, solve_force, solve_pressure
 from sfm_core.joint import joint_inverse, load_joint
 from rostest_support import (ROOT, ROS2CLI_BUILT, ROS2CLI_SOURCES, TIMEOUT,
-                             ros2cli_build_result)
+                             ros2cli_build_command, ros2cli_build_result)
 
 SOURCES, BUILT = ROS2CLI_SOURCES, ROS2CLI_BUILT
 
@@ -41,8 +41,8 @@ def ros2(ros_context):
     started = ros2cli_build_result()
     if started is not None:
         assert started[0] == 0, started[1]
-    build = subprocess.run(['bash', str(SOURCES / 'build.sh'), str(BUILT), str(ROOT)],
-                           capture_output=True, text=True, timeout=900)
+    build = subprocess.run(ros2cli_build_command(), capture_output=True, text=True,
+                           timeout=900)
     assert build.returncode == 0, build.stdout + build.stderr
     setup = (f'ROS2CLI={BUILT} SFM_CHECKOUT={ROOT} source {SOURCES / "env.sh"}\n')
     # a fresh shell's environment: the wheels' bootstrap of this process (its
