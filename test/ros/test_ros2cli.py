@@ -249,10 +249,11 @@ def test_a_nodes_param_dump_starts_it_again(ros2, probe, tmp_path, executable):
 def test_a_one_shot_target_is_answered_every_time_while_the_sensors_stream(ros2, probe):
     # the muscle node beside the simulated plant (1 kHz of sensor messages), as
     # scripts/run starts them; a target published once by the CLI is answered 20 of 20
-    # times (the command topics took best effort: 13 of 20 were answered). --keep-alive 1,
+    # times (the command topics took best effort: 13 of 20 were answered). --keep-alive 3,
     # as docs/nodes.md says: -w 1 waits for the CLI to match the node, not the node to
     # match the CLI, and with the default 0.1 s the 8th or 9th target was lost while two
-    # busy loops held both cores (the node never saw it); reliable, it is sent again once
+    # busy loops held both cores (the node never saw it), and with 1 s 2 of 12 beside the
+    # suite's other three workers; reliable, it is sent again once
     # the node has matched, for as long as the CLI lives. Four CLIs at once, each its own
     # target (so each answer names its target): four publishers on one topic, and a
     # quarter of the time of one after another
@@ -276,7 +277,7 @@ def test_a_one_shot_target_is_answered_every_time_while_the_sensors_stream(ros2,
         targets = list(expected)
         for first in range(0, 20, 4):
             batch = targets[first:first + 4]
-            clis = [ros2.start(f'ros2 topic pub --once -w 1 --keep-alive 1 '
+            clis = [ros2.start(f'ros2 topic pub --once -w 1 --keep-alive 3 '
                                f'{namespace}/force_target std_msgs/msg/Float64 '
                                f'"{{data: {target}}}"') for target in batch]
             said = [cli.communicate(timeout=60)[0] for cli in clis]
