@@ -2,14 +2,14 @@
 
     .venv/bin/python bench/bench_node.py [--seconds 10] [--rate 1000]
 
-Starts the muscle node and bench/relay_node.py (on the node's executor, rclpy's
-EventsExecutor) as their own processes (own ROS domain, localhost discovery) and, for
-each, publishes pressures at ``--rate`` for ``--seconds`` and measures the latency from
-publishing a pressure to receiving the force it produces (p50, p99) and the messages
-lost; the same for the feed-forward stream (force_target to pressure_command); and the
-round trip of the inverse_pressure service. Then the joint node (the prototype joint, at
-0.1 rad): from a torque and stiffness target to the flexor's pressure command, against
-the muscle node's feed-forward stream of the same run.
+Starts the muscle node and bench/relay_node.py as their own processes (own ROS domain,
+localhost discovery) and, for each, publishes pressures at ``--rate`` for ``--seconds``
+and measures the latency from publishing a pressure to receiving the force it produces
+(p50, p99) and the messages lost; the same for the feed-forward stream (force_target to
+pressure_command); and the round trip of the inverse_pressure service. Then the joint
+node (the prototype joint, at 0.1 rad): from a torque and stiffness target to the
+flexor's pressure command, against the muscle node's feed-forward stream of the same
+run.
 
 Each message carries a distinct value, so every reply is matched to its request: the
 expected force of each pressure is computed beforehand with the same core call.
@@ -158,7 +158,7 @@ def main():
 
     rclpy.init()
     results = {}
-    for name, command in (('relay', [str(ROOT / 'bench' / 'relay_node.py'), '--events']),
+    for name, command in (('relay', [str(ROOT / 'bench' / 'relay_node.py')]),
                           ('muscle_node', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' /
                                                'muscle_node')])):
         namespace = f'/bench_{name}'
@@ -216,7 +216,7 @@ def main():
         (r50, r99), r_lost = results['relay'][index]
         rows.append((f'muscle_node {name}, {count} messages at {args.rate:g} Hz, p50 / p99',
                      f'{m50:.3f} / {m99:.3f} ms, lost {m_lost}',
-                     f'bare relay, same executor: {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
+                     f'bare relay {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
                      f'{m50 / r50:.2f}x / {m99 / r99:.2f}x', '<= 1.3x'))
     (m50, m99), _ = results['muscle_node'][1]
     rows.append(('joint_node target -> flexor command, p50 / p99',

@@ -54,9 +54,9 @@ class Relay(Node):
 def main():
     """Run the relay until SIGINT, on the executor the first argument names.
 
-    ``--events``: rclpy's EventsExecutor (the muscle, joint and group nodes'), else
-    rclpy's default one (the plant nodes'), so that each bench compares a node with a
-    relay on its own executor.
+    ``--events``: rclpy's EventsExecutor (the group node's), else rclpy's default one
+    (the muscle node's), so that each bench compares a node with a relay on its own
+    executor.
     """
     events = sys.argv[1:2] == ['--events']
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)

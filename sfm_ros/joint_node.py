@@ -28,7 +28,6 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.experimental import EventsExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
@@ -352,13 +351,8 @@ def _explain(joint: JointParameters, state) -> str:
 
 
 def main(args=None) -> int:
-    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with.
-
-    On rclpy's EventsExecutor, as the group node: the default executor rebuilds its wait
-    set of every entity (the lifecycle's five services among them) for each message, which
-    cost a 1 kHz stream more than the callback itself.
-    """
-    return run(JointNode, JOINT_FILE, args, EventsExecutor)
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
+    return run(JointNode, JOINT_FILE, args)
 
 
 if __name__ == '__main__':
