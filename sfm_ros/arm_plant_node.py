@@ -34,7 +34,6 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 
 from sfm_core.control.arm import (ARM_PLANT_FILE, Arm, ArmStepper, arm_initial_states,
@@ -280,11 +279,11 @@ class ArmPlantNode(SimulatedNode):
 def main(args=None) -> int:
     """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with.
 
-    On rclpy's EventsExecutor, as the group node: its 1 kHz timer and its 1 kHz
-    commands cost the SingleThreadedExecutor's wait set rebuilt for each, about as much
-    again as the arm's steps (the arm plant kept 463 of 1000 ticks a second on it).
+    On rclpy's default executor: on the EventsExecutor, once in a CI run, the process
+    hung at its exit after SIGINT (Fast DDS's participant factory torn down at exit,
+    spinning in DomainParticipant::set_listener), which stalled the README's arm tour.
     """
-    return run(ArmPlantNode, ARM_PLANT_FILE, args, EventsExecutor)
+    return run(ArmPlantNode, ARM_PLANT_FILE, args)
 
 
 if __name__ == '__main__':
