@@ -1,6 +1,6 @@
 """Fixtures of the ROS tests: the node as its own process, and a probe node to talk to it.
 
-Each test run, and each of its pytest-xdist workers (scripts/test runs three), gets its own
+Each test run, and each of its pytest-xdist workers (SFM_TEST_WORKERS=N scripts/test), gets its own
 ROS_DOMAIN_ID and keeps discovery on this machine, so that parallel or leftover processes
 do not cross-talk. Waits are on events (a message, a
 matched subscription, a service), bounded by generous timeouts, never on sleeps.
