@@ -85,6 +85,7 @@ def test_it_refuses_a_bad_parameter_naming_it(plant_node, probe):
     ('mass:=-2.0', 'mass'), ('valve_conductance:=0.0', 'valve_conductance'),
     ('valve_critical_ratio:=1.0', 'valve_critical_ratio'), ('valve:=pneumatic', 'valve'),
     ('muscle_file:=/no/such.yaml', 'does not exist'),
+    ('tube_length:=-1.0', 'tube_length'), ('tube_bore:=0.0', 'tube_bore'),
     # 1 mg hanging on the fibres: no fixed step at 1 kHz follows it
     ('load:=mass mass:=1e-6', 'to stay stable')])
 def test_it_refuses_to_start_with_a_bad_parameter_in_one_line(ros_context, argument,

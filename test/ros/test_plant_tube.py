@@ -1,8 +1,8 @@
-"""The plant node with a supply tube: its parameters are the schema's, the plant its own."""
+"""The plant node with a supply tube.
 
-import subprocess
+A bad tube is refused among test_plant_node.py's bad parameters.
+"""
 
-import pytest
 from sensor_msgs.msg import FluidPressure
 
 from rostest_support import AMBIENT, CONFIG, EXECUTABLE, NodeProcess
@@ -28,17 +28,3 @@ def test_the_plant_node_fills_through_its_supply_tube(ros_context, probe):
     finally:
         code, output = node.stop()
     assert code == 0, output
-
-
-@pytest.mark.parametrize('argument, reason', [('tube_length:=-1.0', 'tube_length'),
-                                              ('tube_bore:=0.0', 'tube_bore')])
-def test_it_refuses_to_start_with_a_bad_tube_in_one_line(ros_context, argument, reason):
-    node = NodeProcess('/bad_tube', '-p', argument, params_file=PLANT_FILE, command=PLANT)
-    try:
-        code = node.process.wait(timeout=30)
-        output = node.process.stdout.read()
-    except subprocess.TimeoutExpired:          # it started: stop it, and fail below
-        code, output = node.stop()
-    assert code == 2, output
-    fatal = [line for line in output.splitlines() if 'FATAL' in line]
-    assert len(fatal) == 1 and reason in fatal[0] and 'Traceback' not in output, output
