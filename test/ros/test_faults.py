@@ -23,6 +23,7 @@ from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
@@ -777,34 +778,44 @@ def test_the_plants_watchdog_holds_a_valve_whose_safe_state_is_hold(probe, ros_c
         command = probe.create_publisher(kind, f'{namespace}/{topic}', RELIABLE)
         probe.wait_for(lambda: command.get_subscription_count() > 0 and pressures,
                        'the plant to listen and stream', timeout=START)
-        published = []
+        published = []             # the commands' times, on the clock the plant stamps by
 
         def fill():
             command.publish(filling)
-            published.append(time.monotonic())
+            published.append(probe.get_clock().now())
         probe.wait_for(lambda: pressures and pressures[-1][1].fluid_pressure > AMBIENT + 1e5,
                        'the chamber filled', again=fill)
-        last = published[-1]       # (the watchdog may have spoken since: it counts)
+        last = published[-1]
 
         def watchdog():
-            return next((t for t, a in diagnostics if t > last and any(
+            # the plant's word stamped after the last command (one the watchdog said
+            # between two fills under load can arrive after the last: it does not count)
+            return next((Time.from_msg(a.header.stamp) for _, a in diagnostics if any(
                 s.name == name and 'watchdog' in s.message and 'holds' in s.message
-                and s.level == DiagnosticStatus.WARN for s in a.status)), None)
+                and s.level == DiagnosticStatus.WARN for s in a.status)
+                and Time.from_msg(a.header.stamp) > last), None)
         probe.wait_for(lambda: watchdog() is not None, 'the watchdog on /diagnostics')
-        safe = watchdog()
+        said_at = watchdog()
         if valve == 'regulator':     # the set-point held: the chamber reaches it, and stays
             probe.wait_for(lambda: pressures[-1][1].fluid_pressure
                            == pytest.approx(AMBIENT + 2e5, abs=1.0), 'the set-point')
-        # (the step that carried the watchdog's word may still have been filling)
-        probe.wait_for(lambda: sum(1 for t, _ in pressures if t > watchdog()) > 2,
-                       'steps after the watchdog')
-        held = len(pressures)
+
+        def after():
+            # the plant's steps from the one that said it (it speaks, then steps), by the
+            # plant's own stamps: the probe takes a backlog of pressures after the word
+            # when the machine is loaded, and those were still filling (a flake)
+            return [m.fluid_pressure for _, m in pressures
+                    if Time.from_msg(m.header.stamp) >= said_at]
+        probe.wait_for(lambda: len(after()) > 2, 'steps after the watchdog')
         probe.settle(0.5)
-        assert len(pressures) > held + 5
-        level = pressures[held - 1][1].fluid_pressure
+        held = after()
+        if valve == 'regulator':     # from the step that reached the set-point on
+            held = held[next(i for i, p in enumerate(held)
+                             if p == pytest.approx(AMBIENT + 2e5, abs=1.0)):]
+        assert len(held) > 5
+        level = held[0]
         assert level > AMBIENT + 1e5
-        assert all(m.fluid_pressure == pytest.approx(level, abs=1.0)
-                   for _, m in pressures[held:]), [m.fluid_pressure for _, m in pressures]
+        assert all(p == pytest.approx(level, abs=1.0) for p in held), held
         # a command again: served (the regulator down to 50 kPa, the flow valve filling)
         if valve == 'regulator':
             probe.wait_for(lambda: pressures[-1][1].fluid_pressure < AMBIENT + 6e4,
@@ -819,6 +830,7 @@ def test_the_plants_watchdog_holds_a_valve_whose_safe_state_is_hold(probe, ros_c
     assert code == 0, output
     assert 'valve holds' in output, output
     record_figure(f"no command to the plant's {valve} valve (command_timeout 0.3 s, hold)",
-                  safe - last, None, "the watchdog's word after the last command on the "
-                  "wall clock (the plant's steps count it); the pressure held within 1 Pa "
+                  (said_at - last).nanoseconds * 1e-9, None, "the watchdog's word (the "
+                  "plant's stamp) after the last command on the wall clock (the plant's steps "
+                  "count it); the pressure held within 1 Pa "
                   'for 0.5 s after it; the next command served')
