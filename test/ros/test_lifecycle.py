@@ -112,7 +112,7 @@ def test_a_bad_file_fails_configure_with_the_reason_and_a_good_one_configures(
     try:
         wait_for_node(cli, name)
         # unconfigured, a node takes any values of the declared types: configure judges
-        cli(f'ros2 param load {name} {bad_file}')
+        cli(f'ros2 param load --timeout 10 {name} {bad_file}')
         result = cli(f'ros2 lifecycle set {name} configure', check=False)
         assert 'Transitioning failed' in result.stdout + result.stderr, result.stdout
         assert state(cli, name) == 'unconfigured [1]'
@@ -124,7 +124,7 @@ def test_a_bad_file_fails_configure_with_the_reason_and_a_good_one_configures(
         probe.wait_for(said, 'the diagnostics to say why configure failed',
                        timeout=TIMEOUT)
         # and again, with a good file
-        cli(f'ros2 param load {name} {CONFIG}')
+        cli(f'ros2 param load --timeout 10 {name} {CONFIG}')
         result = lifecycle(cli, f'set {name} configure')
         assert 'Transitioning successful' in result.stdout
         assert state(cli, name) == 'inactive [2]'

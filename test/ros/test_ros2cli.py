@@ -126,11 +126,13 @@ def test_the_muscle_node_launched_as_the_readme_says(ros2, probe):
         assert float(re.search(r'data: ([-+0-9.eE]+)', output).group(1)) == pytest.approx(
             solve_force(muscle, 3e5, 0.095).force, rel=1e-12)
         # parameters: one the core refuses, one it takes
-        bad = ros2('ros2 param set /cli_muscle/muscle_node end_cap_radius 0.005',
+        # --timeout: the CLI's own wait for the node in its graph (1 s by default, which a
+        # loaded machine's daemon has missed: "Node not found" of a node that just answered)
+        bad = ros2('ros2 param set --timeout 10 /cli_muscle/muscle_node end_cap_radius 0.005',
                    check=False)
         assert 'Setting parameter failed' in bad.stdout + bad.stderr
         assert 'smaller than' in bad.stdout + bad.stderr
-        good = ros2('ros2 param set /cli_muscle/muscle_node fibre_count 16').stdout
+        good = ros2('ros2 param set --timeout 10 /cli_muscle/muscle_node fibre_count 16').stdout
         assert 'Set parameter successful' in good
         call = ros2('ros2 service call /cli_muscle/predict_force sfm_muscle/srv/PredictForce '
                     '"{pressure: 300000.0, length: 0.095}"').stdout
@@ -222,11 +224,9 @@ def test_a_nodes_param_dump_starts_it_again(ros2, probe, tmp_path, executable):
                        command=command)
     try:
         wait_up(probe, diagnostics, namespace, f'{executable} to come up')
-        # (a CLI just started may not have discovered the node yet: "Node not found")
-        for _ in range(5):
-            result = ros2(f'ros2 param dump {namespace}/{executable}', check=False)
-            if result.returncode == 0:
-                break
+        # (a CLI just started may not have discovered the node yet: "Node not found"
+        # after the default 1 s)
+        result = ros2(f'ros2 param dump --timeout 10 {namespace}/{executable}', check=False)
         assert result.returncode == 0, result.stdout + result.stderr
         dump = result.stdout
     finally:
