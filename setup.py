@@ -61,5 +61,5 @@ setup(
                                              'config/plant.yaml', 'config/arm.yaml',
                                              'config/arm.ros2_control.xacro'])],
     entry_points={'console_scripts': ['sfm = sfm_core.cli:main',
-                                      'sfm-ros = sfm_ros.client:main']},
+                                      'sfm-ros = sfm_ros.client:command']},
 )

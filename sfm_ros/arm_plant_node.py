@@ -31,7 +31,6 @@ that last state (the status says which joint and why).
 
 from __future__ import annotations
 
-import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
@@ -44,7 +43,7 @@ from sfm_core.plant import LeftModel
 from sfm_muscle.msg import MuscleValues
 
 from . import conversions
-from .node_support import ARRAY_COMMAND_QOS, OUTPUT_QOS, run
+from .node_support import ARRAY_COMMAND_QOS, OUTPUT_QOS, end_process, run
 from .simulated import SimulatedNode
 
 NODE_NAME = ARM_PLANT_FILE.node_name
@@ -287,4 +286,4 @@ def main(args=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    end_process(main())

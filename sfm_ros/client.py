@@ -81,7 +81,8 @@ from sfm_muscle.msg import MuscleState, MuscleValues  # noqa: E402
 from sfm_muscle.srv import InversePressure, JointPressures, PredictForce  # noqa: E402
 
 from .conversions import pressure_message  # noqa: E402
-from .node_support import CONTRACT_COMMAND_QOS, OUTPUT_QOS, SENSOR_QOS  # noqa: E402
+from .node_support import (CONTRACT_COMMAND_QOS, OUTPUT_QOS, SENSOR_QOS,  # noqa: E402
+                           end_process)
 
 _stop_if_signalled()
 
@@ -603,5 +604,10 @@ def main(argv=None) -> int:
     return 0
 
 
+def command() -> None:
+    """The ``sfm-ros`` command: :func:`main` on the process's arguments, then its exit."""
+    end_process(main())
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    command()

@@ -29,7 +29,6 @@ output value; its status on ``/diagnostics`` says why, and every other entry is 
 from __future__ import annotations
 
 import math
-import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -51,8 +50,8 @@ from sfm_muscle.msg import JointTargets, MuscleValues
 
 from . import conversions
 from .node_support import (ARRAY_COMMAND_QOS, ARRAY_QOS, COMMAND_QOS, CONTRACT_COMMAND_QOS,
-                           OUTPUT_QOS, ModelNode, descriptor, run, setting_descriptor,
-                           spec_descriptor)
+                           OUTPUT_QOS, ModelNode, descriptor, end_process, run,
+                           setting_descriptor, spec_descriptor)
 
 NODE_NAME = GROUP_FILE.node_name
 _PULLS = (Status.OK, Status.STRAIN_LIMIT)
@@ -717,4 +716,4 @@ def main(args=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    end_process(main())

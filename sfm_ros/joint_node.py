@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
@@ -44,7 +43,7 @@ from sfm_muscle.srv import JointPressures
 from . import conversions
 from .conversions import Reading
 from .node_support import (COMMAND_QOS, CONTRACT_COMMAND_QOS, OUTPUT_QOS, SENSOR_QOS,
-                           ModelNode, run, spec_descriptor)
+                           ModelNode, end_process, run, spec_descriptor)
 
 NODE_NAME = JOINT_FILE.node_name
 NODE_SETTINGS = JOINT_NODE_SETTINGS
@@ -356,4 +355,4 @@ def main(args=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    end_process(main())

@@ -20,7 +20,6 @@ the reason. Messages in, one core call, messages out: the model is sfm_core's.
 from __future__ import annotations
 
 import math
-import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
@@ -40,8 +39,8 @@ from sfm_muscle.srv import InversePressure, PredictForce
 
 from . import conversions
 from .conversions import Reading
-from .node_support import (COMMAND_QOS, OUTPUT_QOS, SENSOR_QOS, ModelNode, run,
-                           spec_descriptor)
+from .node_support import (COMMAND_QOS, OUTPUT_QOS, SENSOR_QOS, ModelNode, end_process,
+                           run, spec_descriptor)
 
 NODE_NAME = MUSCLE_FILE.node_name
 NODE_SETTINGS = MUSCLE_NODE_SETTINGS
@@ -374,4 +373,4 @@ def main(args=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    end_process(main())

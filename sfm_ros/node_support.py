@@ -12,13 +12,15 @@ from __future__ import annotations
 import faulthandler
 import functools
 import gc
+import logging
 import math
+import os
 import re
 import signal
 import sys
 import time
 import traceback
-from typing import Callable
+from typing import Callable, NoReturn
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -643,3 +645,24 @@ def run(node_class: Callable[[], Node], schema: FileSchema, args=None,
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def end_process(code: int) -> NoReturn:
+    """End the process with exit status ``code``, past the C++ libraries' exit-time teardown.
+
+    Called by the executables once :func:`run` has returned: by then the node's safe
+    command is sent, the node destroyed and rclpy shut down (its log flushed). What is left
+    for a normal exit is the interpreter's finalization and the static destructors of
+    Fast DDS (its participant factory, its transports' threads), whose order now and then
+    ended a node in SIGSEGV (exit -11) after a clean stop, with nothing on stderr (no
+    Python frame was left for faulthandler to print); rmw_fastrtps issue 761 names
+    ``quick_exit`` as the workaround. This is Python's: ``os._exit`` after the streams
+    are flushed.
+    """
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):     # a closed pipe (`| head`) or stream
+            pass
+    os._exit(code)

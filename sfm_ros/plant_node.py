@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -48,7 +47,7 @@ from sfm_core.plant.settings import (PLANT_FILE, initial_state, plant_from_setti
 from sfm_core.plant.simulation import FixedStepper
 
 from . import conversions
-from .node_support import COMMAND_QOS, OUTPUT_QOS, run
+from .node_support import COMMAND_QOS, OUTPUT_QOS, end_process, run
 from .simulated import SimulatedNode
 
 NODE_NAME = PLANT_FILE.node_name
@@ -242,4 +241,4 @@ def main(args=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    end_process(main())

@@ -4,9 +4,8 @@ The tests start it as they start the node, to see that a defect in a callback (h
 core call that raises) neither ends the node nor publishes anything.
 """
 
-import sys
-
 from sfm_ros import muscle_node
+from sfm_ros.node_support import end_process
 
 #: The gauge pressure [Pa] and target force [N] for which the core raises.
 FAULT = 4242.0
@@ -27,4 +26,4 @@ def solve_pressure(params, force, length, max_pressure):
 
 
 muscle_node.solve_force, muscle_node.solve_pressure = solve_force, solve_pressure
-sys.exit(muscle_node.main())
+end_process(muscle_node.main())
