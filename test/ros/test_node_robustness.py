@@ -237,3 +237,20 @@ def test_a_file_that_misses_a_model_parameter_is_refused(ros_context, tmp_path):
                    if not line.lstrip().startswith('fibre_area'))
     code, output = bad_start(tmp_path, params_file=parameter_file(tmp_path, text))
     assert code == 2 and 'missing fibre_area' in output and output.count('\n') == 1, output
+
+
+@pytest.mark.parametrize('code', [0, 2, 3])
+def test_the_process_ends_with_its_code_and_its_output_whole(code):
+    # end_process skips the exit-time teardown (os._exit): the code is the node's, and
+    # what it printed last, through a pipe (block-buffered), is not lost
+    import subprocess
+    script = ('from sfm_ros.node_support import end_process\n'
+              'import sys\n'
+              'print("last words", end="")\n'
+              'sys.stderr.write("and on stderr")\n'
+              f'end_process({code})\n'
+              'print("never")\n')
+    ended = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                           timeout=60)
+    assert (ended.returncode, ended.stdout, ended.stderr) == (code, 'last words',
+                                                              'and on stderr')
