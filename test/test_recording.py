@@ -33,8 +33,11 @@ HOLD = 4.0
 
 
 @functools.lru_cache(maxsize=None)
-def rig(seed: int):
-    """The hidden muscle and its recording's samples: time, pressure, length, force."""
+def rig(seed: int, hold: float = HOLD):
+    """The hidden muscle and its recording's samples: time, pressure, length, force.
+
+    ``hold`` [s]: each level's time (the staircase lasts 15 of them).
+    """
     rng = np.random.default_rng(seed)
     prototype = load_parameters()
     rubber, fibre = rng.uniform(0.8, 1.2, 2)
@@ -45,9 +48,9 @@ def rig(seed: int):
     plant = Plant(Regulator(conductance(4e-9, 0.3, 0.5), 0.02),
                   HangingMass(10.0, damping=2000.0, spring_stiffness=1e5, spring_length=0.1),
                   hidden)
-    profile = Profile(lambda t: [LEVELS[min(int(t // HOLD), len(LEVELS) - 1)]],
-                      breaks=[HOLD * k for k in range(1, len(LEVELS))])
-    trace = simulate(plant, profile, 60.0, rate=1000.0, method='fixed')
+    profile = Profile(lambda t: [LEVELS[min(int(t // hold), len(LEVELS) - 1)]],
+                      breaks=[hold * k for k in range(1, len(LEVELS))])
+    trace = simulate(plant, profile, hold * len(LEVELS), rate=1000.0, method='fixed')
     assert trace.ended == 0, trace.message
     force = trace.force[:, 0] * (1.0 + 0.01 * rng.standard_normal(trace.time.size))
     return hidden, trace.time, trace.pressure[:, 0], trace.length[:, 0], force
@@ -68,9 +71,12 @@ def bag(tmp_path_factory):
 
 
 def test_twenty_hidden_muscles_are_found_within_two_standard_errors(tmp_path, prototype):
+    # each level held 1.5 s (22.5 s a recording, where seed 0's has 4 s): a window is
+    # the last 1 s quiet (RecordingOptions.quiet_time) or more, and the standard errors
+    # follow the samples; 100 s of the suite's 18 min at 4 s
     inside = 0
     for seed in range(20):
-        hidden, *samples = rig(seed)
+        hidden, *samples = rig(seed, hold=1.5)
         path = tmp_path / f'seed{seed}.mcap'
         write_recording(path, *samples)
         _, windows = read_windows(path)
