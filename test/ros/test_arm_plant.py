@@ -213,8 +213,13 @@ def test_the_watchdog_vents_every_valve_after_command_timeout(ros_context, probe
         commands = probe.connected(
             probe.create_publisher(MuscleValues, '/arm_watchdog/pressure_commands', 10),
             'the arm plant subscribed')
-        commands.publish(MuscleValues(name=list(group.names),
-                                      value=[AMBIENT + 1e5] * len(group)))
+        fill = MuscleValues(name=list(group.names), value=[AMBIENT + 1e5] * len(group))
+        # the command served first: each chamber filling towards 1 bar (0.2 s of the
+        # valve's flow take it to about 0.44 bar); sent again until then, as the first can
+        # go before the plant has matched the probe (the probe's match is not the plant's:
+        # a clean clone's CI run saw no chamber fill, and the watchdog's word from start-up)
+        probe.wait_for(lambda: set(peak) == set(group.names) and min(peak.values()) > 3e4,
+                       'every chamber filling', again=lambda: commands.publish(fill))
 
         def vented():
             return bool(latest) and all(v - AMBIENT < 100.0 for v in latest[0].value) and \
@@ -222,9 +227,6 @@ def test_the_watchdog_vents_every_valve_after_command_timeout(ros_context, probe
                     for array in diagnostics for status in array.status
                     if status.name == '/arm_watchdog/arm_plant_node')
         probe.wait_for(vented, 'every chamber vented by the watchdog', timeout=SETTLE_TIMEOUT)
-        # the command was served first: each chamber filled towards 1 bar (0.2 s of the
-        # valve's flow take it to about 0.44 bar)
-        assert set(peak) == set(group.names) and min(peak.values()) > 3e4
     finally:
         code, output = node.stop()
     assert code == 0, output

@@ -8,6 +8,8 @@ unconfigured until a good one is loaded. The ros2 command line comes from the wo
 shared/ros2cli (test_ros2cli.py's fixture): without it the tests skip, saying why.
 """
 
+import time
+
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
@@ -34,17 +36,27 @@ def start(executable: str, namespace: str, *ros_args: str, params_file=None):
                        command=[str(EXECUTABLE.with_name(executable))])
 
 
-def lifecycle(cli, command: str):
-    """``ros2 lifecycle COMMAND``, again while the CLI's graph has not found the node.
+def ask(cli, command: str):
+    """``ros2 lifecycle COMMAND``'s result, asked again while the CLI has not found the node.
 
     On a loaded machine ``ros2 lifecycle`` now and then says "Node not found" of a node
-    it answered a moment before (its graph is the daemon's, which can lag); any other
-    failure is the test's.
+    it answered a moment before: its graph is the daemon's, which can lag (a clean clone's
+    CI run saw it miss a node through six calls). Then it asks again without the daemon,
+    its own participant given 2 s to discover the node.
     """
-    for _ in range(5):
-        result = cli(f'ros2 lifecycle {command}', check=False, timeout=TIMEOUT * 3)
+    verb, _, rest = command.partition(' ')
+    result = cli(f'ros2 lifecycle {command}', check=False, timeout=TIMEOUT * 3)
+    for _ in range(3):
         if 'Node not found' not in result.stderr:
             break
+        result = cli(f'ros2 lifecycle {verb} --no-daemon --spin-time 2 {rest}', check=False,
+                     timeout=TIMEOUT * 3)
+    return result
+
+
+def lifecycle(cli, command: str):
+    """``ros2 lifecycle COMMAND``, which must succeed (see :func:`ask`)."""
+    result = ask(cli, command)
     assert result.returncode == 0, f'ros2 lifecycle {command}:\n{result.stdout}{result.stderr}'
     return result
 
@@ -62,12 +74,13 @@ def service_state(probe, name: str) -> str:
 
 def wait_for_node(cli, name: str) -> None:
     """Until the node's lifecycle services answer (a fresh process's discovery)."""
-    result = cli(f'ros2 lifecycle get {name}', check=False, timeout=TIMEOUT * 3)
-    for _ in range(5):
-        if result.returncode == 0 and result.stdout.strip():
-            return
-        result = cli(f'ros2 lifecycle get {name}', check=False, timeout=TIMEOUT * 3)
-    pytest.fail(f'{name} did not answer ros2 lifecycle get: {result.stdout}{result.stderr}')
+    end = time.monotonic() + TIMEOUT
+    while True:
+        result = ask(cli, f'get {name}')
+        if result.returncode == 0 and result.stdout.strip() or time.monotonic() > end:
+            break
+    if not (result.returncode == 0 and result.stdout.strip()):
+        pytest.fail(f'{name} did not answer ros2 lifecycle get: {result.stdout}{result.stderr}')
 
 
 @pytest.mark.parametrize('executable', list(NODES))
@@ -113,7 +126,7 @@ def test_a_bad_file_fails_configure_with_the_reason_and_a_good_one_configures(
         wait_for_node(cli, name)
         # unconfigured, a node takes any values of the declared types: configure judges
         cli(f'ros2 param load --timeout 10 {name} {bad_file}')
-        result = cli(f'ros2 lifecycle set {name} configure', check=False)
+        result = ask(cli, f'set {name} configure')
         assert 'Transitioning failed' in result.stdout + result.stderr, result.stdout
         assert state(cli, name) == 'unconfigured [1]'
 
