@@ -385,15 +385,19 @@ def test_the_repositorys_plant_file_declares_the_parts_off(prototype):
     assert not regulated.spooled and not regulated.tracks_air
 
 
-def test_sfm_simulate_takes_the_parts_with_with(capsys, prototype):
+@pytest.mark.parametrize('parts', [
+    # its spool opening, its volume larger (11.8 kPa against 14.6 kPa seen)
+    [f'dead_volume={DEAD}', f'spool_time_constant={SPOOL}'],
+    # the tube fills first
+    ['tube_length=2.0', 'tube_bore=4e-3'],
+], ids=['dead volume and spool', 'tube'])
+def test_sfm_simulate_takes_the_parts_with_with(capsys, parts):
     runs = {}
-    for extra in ([], ['--with', f'dead_volume={DEAD}', '--with',
-                       f'spool_time_constant={SPOOL}']):
+    for extra in ([], [option for part in parts for option in ('--with', part)]):
         assert main(['simulate', '--plant', str(REPOSITORY / 'config' / 'plant.yaml'),
                      '--with', 'valve=flow', *extra, '--step', '0.5', '--at', '0',
                      '--duration', '0.05', '--json']) == 0
         table = json.loads(capsys.readouterr().out)
         runs[bool(extra)] = dict(zip(table['columns'], table['rows'][10]))
-    # 10 ms in, the rig has less pressure: its spool opening, its volume larger (11.8
-    # kPa against 14.6 kPa seen)
+    # 10 ms in, the rig with its parts has less pressure than the valve alone
     assert 0.0 < runs[True]['pressure_Pa'] < 0.9 * runs[False]['pressure_Pa']

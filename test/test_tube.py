@@ -6,7 +6,6 @@ Hagen-Poiseuille's and Blasius's friction. Length 0 (the default) is today's pla
 The air balance counts the tube's air, P_t V_t / (R T), beside the chamber's.
 """
 
-import json
 import math
 from pathlib import Path
 
@@ -14,7 +13,6 @@ import numpy as np
 import pytest
 
 from sfm_core import Status, solve_length
-from sfm_core.cli import main
 from sfm_core.plant import (GRAVITY, FlowValve, HangingMass, Isometric, JointLoad, Plant,
                             Regulator, simulate, step_profile, table_profile)
 from sfm_core.joint import load_joint
@@ -368,15 +366,3 @@ def test_the_repositorys_plant_file_declares_no_tube(prototype):
     rig = plant_from_settings({'valve': 'flow', 'tube_length': 2.0, 'tube_bore': 3e-3})
     assert rig.tubed and rig.tube_length == 2.0 and rig.tube_bore == 3e-3
     assert plant_from_settings({'tube_length': 1.0}).tube_bore == 4e-3
-
-
-def test_sfm_simulate_takes_the_tube_with_with(capsys):
-    runs = {}
-    for extra in ([], ['--with', 'tube_length=2.0', '--with', 'tube_bore=4e-3']):
-        assert main(['simulate', '--plant', str(REPOSITORY / 'config' / 'plant.yaml'),
-                     '--with', 'valve=flow', *extra, '--step', '0.5', '--at', '0',
-                     '--duration', '0.05', '--json']) == 0
-        table = json.loads(capsys.readouterr().out)
-        runs[bool(extra)] = dict(zip(table['columns'], table['rows'][10]))
-    # 10 ms in, the tube's muscle has less pressure: the tube fills first
-    assert 0.0 < runs[True]['pressure_Pa'] < 0.9 * runs[False]['pressure_Pa']
