@@ -49,7 +49,16 @@ from sfm_ros.node_support import OUTPUT_QOS
 rclpy.init()
 node = rclpy.create_node('ticker')
 publisher = node.create_publisher(FluidPressure, 'pressure', OUTPUT_QOS)
-node.create_timer(0.001, lambda: publisher.publish(FluidPressure(fluid_pressure=101325.0)))
+clock = node.get_clock()
+
+
+def tick():
+    message = FluidPressure(fluid_pressure=101325.0)
+    message.header.stamp = clock.now().to_msg()
+    publisher.publish(message)
+
+
+node.create_timer(0.001, tick)
 try:
     rclpy.spin(node)
 except (KeyboardInterrupt, ExternalShutdownException):
@@ -101,18 +110,27 @@ def simulation_rows():
 
 
 class Listener(Node):
-    """Records when each pressure message of a namespace arrives."""
+    """Records when each pressure message of a namespace arrives, and its stamp."""
 
     def __init__(self, namespace):
         super().__init__('bench_listener')
         self.arrivals = []
-        self.create_subscription(FluidPressure, f'{namespace}/pressure',
-                                 lambda _: self.arrivals.append(time.perf_counter()),
+        self.create_subscription(FluidPressure, f'{namespace}/pressure', self._on_pressure,
                                  SENSOR_QOS)
+
+    def _on_pressure(self, message):
+        stamp = message.header.stamp
+        self.arrivals.append((time.perf_counter(), stamp.sec + 1e-9 * stamp.nanosec))
 
 
 def periods(command, namespace, seconds):
-    """Start ``command`` in ``namespace``; (p50, p99) [ms] of its periods, and the count."""
+    """Start ``command`` in ``namespace``: its periods [ms] and its rate [1/s].
+
+    A dict: ``stamped`` (p50, p99) of the gaps between its messages' stamps (the node's
+    own clock at each tick: its period), ``arrived`` (p50, p99) of the gaps between their
+    arrivals here (the period with the delivery's and this listener's lateness), and
+    ``rate`` (the messages that came a second).
+    """
     process = subprocess.Popen([*command, '--ros-args', '-r', f'__ns:={namespace}'],
                                start_new_session=True, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
@@ -132,9 +150,13 @@ def periods(command, namespace, seconds):
         os.killpg(process.pid, signal.SIGINT)
         process.wait(timeout=10)
         listener.destroy_node()
-    gaps = sorted(b - a for a, b in zip(arrivals, arrivals[1:]))
-    return (statistics.median(gaps) * 1e3, gaps[int(0.99 * len(gaps))] * 1e3,
-            len(arrivals) / seconds)
+
+    def quantiles(times):
+        gaps = sorted(b - a for a, b in zip(times, times[1:]))
+        return statistics.median(gaps) * 1e3, gaps[int(0.99 * len(gaps))] * 1e3
+    return {'stamped': quantiles(sorted(stamp for _, stamp in arrivals)),
+            'arrived': quantiles([arrival for arrival, _ in arrivals]),
+            'rate': len(arrivals) / seconds}
 
 
 def main():
@@ -149,13 +171,18 @@ def main():
                     '/bench_plant', args.seconds)
     ticker = periods([sys.executable, '-c', TICKER], '/bench_ticker', args.seconds)
     rclpy.shutdown()
-    print(f'plant node: period p50 {plant[0]:.3f} ms, p99 {plant[1]:.3f} ms, '
-          f'{plant[2]:.0f} messages/s; bare 1 kHz timer: p50 {ticker[0]:.3f} ms, '
-          f'p99 {ticker[1]:.3f} ms, {ticker[2]:.0f} messages/s')
-    rows.append((f'plant_node at 1 kHz, {args.seconds:g} s: period p50 / p99, rate',
-                 f'{plant[0]:.3f} / {plant[1]:.3f} ms, {plant[2]:.0f}/s',
-                 f'bare 1 kHz timer {ticker[0]:.3f} / {ticker[1]:.3f} ms, {ticker[2]:.0f}/s',
-                 f'{plant[1] / ticker[1]:.2f}x p99', 'p99 <= 2 ms'))
+    for name, measured in (('plant node', plant), ('bare 1 kHz timer', ticker)):
+        print(f'{name}: period by its stamps p50 {measured["stamped"][0]:.3f} ms, p99 '
+              f'{measured["stamped"][1]:.3f} ms; as they arrive p50 '
+              f'{measured["arrived"][0]:.3f} ms, p99 {measured["arrived"][1]:.3f} ms; '
+              f'{measured["rate"]:.0f} messages/s')
+    for kind, what in (('stamped', 'its period by its stamps'),
+                       ('arrived', 'the period of its messages as they arrive')):
+        rows.append((f'plant_node at 1 kHz, {args.seconds:g} s: {what}, p50 / p99, rate',
+                     f'{plant[kind][0]:.3f} / {plant[kind][1]:.3f} ms, {plant["rate"]:.0f}/s',
+                     f'bare 1 kHz timer {ticker[kind][0]:.3f} / {ticker[kind][1]:.3f} ms, '
+                     f'{ticker["rate"]:.0f}/s', f'{plant[kind][1] / ticker[kind][1]:.2f}x p99',
+                     'p99 <= 2 ms' if kind == 'stamped' else ''))
     report.record('bench_plant', rows)
     return 0
 
