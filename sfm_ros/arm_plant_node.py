@@ -31,7 +31,6 @@ that last state (the status says which joint and why).
 
 from __future__ import annotations
 
-
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
 

@@ -77,10 +77,11 @@ def wait_for_node(cli, name: str) -> None:
     end = time.monotonic() + TIMEOUT
     while True:
         result = ask(cli, f'get {name}')
-        if result.returncode == 0 and result.stdout.strip() or time.monotonic() > end:
-            break
-    if not (result.returncode == 0 and result.stdout.strip()):
-        pytest.fail(f'{name} did not answer ros2 lifecycle get: {result.stdout}{result.stderr}')
+        if result.returncode == 0 and result.stdout.strip():
+            return
+        if time.monotonic() > end:
+            pytest.fail(f'{name} did not answer ros2 lifecycle get: '
+                        f'{result.stdout}{result.stderr}')
 
 
 @pytest.mark.parametrize('executable', list(NODES))

@@ -2,6 +2,7 @@
 
 import math
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -243,7 +244,6 @@ def test_a_file_that_misses_a_model_parameter_is_refused(ros_context, tmp_path):
 def test_the_process_ends_with_its_code_and_its_output_whole(code):
     # end_process skips the exit-time teardown (os._exit): the code is the node's, and
     # what it printed last, through a pipe (block-buffered), is not lost
-    import subprocess
     script = ('from sfm_ros.node_support import end_process\n'
               'import sys\n'
               'print("last words", end="")\n'
