@@ -73,10 +73,12 @@ def test_a_ctrl_c_during_the_set_up_ends_it_without_a_traceback(tmp_path):
     _wait_for(gone, 'end of the set-up')
 
 
-def _stand_ins(tmp_path):
+def _stand_ins(tmp_path, expected):
     """A copy of scripts/run beside a set-up that does nothing and nodes that say their args.
 
-    Each stand-in node writes its arguments, one a line, to ``<name>.args`` and exits 0.
+    Each stand-in node writes its arguments, one a line, to ``<name>.args`` and exits 0
+    once every node of ``expected`` has: scripts/run stops the plant when the served node
+    ends, and a plant stopped before it ran would say nothing of its arguments.
     """
     (tmp_path / 'scripts').mkdir()
     shutil.copy(ROOT / 'scripts' / 'run', tmp_path / 'scripts' / 'run')
@@ -87,7 +89,10 @@ def _stand_ins(tmp_path):
     nodes.mkdir(parents=True)
     for name in ('muscle_node', 'plant_node', 'group_node', 'arm_plant_node'):
         node = nodes / name
-        node.write_text(f'#!/usr/bin/env bash\nprintf "%s\\n" "$@" > {tmp_path}/{name}.args\n')
+        others = ' '.join(f'{tmp_path}/{other}.args' for other in expected)
+        node.write_text(f'#!/usr/bin/env bash\nprintf "%s\\n" "$@" > {tmp_path}/{name}.args\n'
+                        f'for _ in $(seq 1000); do ls {others} > /dev/null 2>&1 && exit 0; '
+                        'sleep 0.01; done\n')
         node.chmod(0o755)
 
 
@@ -111,7 +116,7 @@ def _started(tmp_path):
 def test_each_mode_starts_its_nodes_with_their_files_and_namespace(tmp_path, options,
                                                                    expected):
     # --arm: the group node on config/arm.yaml in /arm (ARGS its own) beside the arm plant
-    _stand_ins(tmp_path)
+    _stand_ins(tmp_path, expected)
     result = subprocess.run([str(tmp_path / 'scripts' / 'run'), *options],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
@@ -119,3 +124,28 @@ def test_each_mode_starts_its_nodes_with_their_files_and_namespace(tmp_path, opt
     if '--arm' in options:
         assert 'scripts/run: group_node in /arm with config/arm.yaml, and a simulated arm ' \
             '(arm_plant_node' in result.stderr
+
+
+def test_a_plant_that_dies_of_the_stop_it_is_sent_has_stopped_as_asked(tmp_path):
+    # the node ends; the plant, told to stop, dies of the INT (as one does that has not
+    # yet set its handlers): the run stopped as asked, exit 0, where a node's own code
+    # is passed on
+    expected = {'muscle_node': None, 'plant_node': None}
+    _stand_ins(tmp_path, expected)
+    plant = tmp_path / '.venv' / 'lib' / 'sfm_muscle' / 'plant_node'
+    plant.write_text(
+        '#!/usr/bin/env bash\n'
+        f'exec {sys.executable} -c "import signal, time; '
+        'signal.signal(signal.SIGINT, signal.SIG_DFL); '
+        f"open('{tmp_path}/plant_node.args', 'w').close(); time.sleep(60)\"\n")
+    result = subprocess.run([str(tmp_path / 'scripts' / 'run')], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert set(_started(tmp_path)) == set(expected)
+    served = tmp_path / '.venv' / 'lib' / 'sfm_muscle' / 'muscle_node'
+    served.write_text(served.read_text().replace('exit 0', 'exit 3'))
+    for said in tmp_path.glob('*.args'):
+        said.unlink()
+    result = subprocess.run([str(tmp_path / 'scripts' / 'run')], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 3, result.stderr
