@@ -22,11 +22,16 @@ def test_help_prints_the_usage_and_starts_nothing(tmp_path):
     (tmp_path / 'scripts').mkdir()
     shutil.copy(ROOT / 'scripts' / 'run', tmp_path / 'scripts' / 'run')
     for option in ('--help', '-h'):
-        result = subprocess.run([str(tmp_path / 'scripts' / 'run'), option],
-                                capture_output=True, text=True, timeout=60)
+        result = _run_script(tmp_path, option)
         assert result.returncode == 0, result.stderr
         assert 'scripts/run [--no-sim] [ARGS...]' in result.stdout
         assert result.stderr == ''
+
+
+def _run_script(tmp_path, *options):
+    """Run the copy of scripts/run in ``tmp_path`` with ``options``: its CompletedProcess."""
+    return subprocess.run([str(tmp_path / 'scripts' / 'run'), *options],
+                          capture_output=True, text=True, timeout=60)
 
 
 def _wait_for(predicate, what, timeout=60.0):
@@ -73,12 +78,12 @@ def test_a_ctrl_c_during_the_set_up_ends_it_without_a_traceback(tmp_path):
     _wait_for(gone, 'end of the set-up')
 
 
-def _stand_ins(tmp_path, expected):
+def _stand_ins(tmp_path, started):
     """A copy of scripts/run beside a set-up that does nothing and nodes that say their args.
 
     Each stand-in node writes its arguments, one a line, to ``<name>.args`` and exits 0
-    once every node of ``expected`` has: scripts/run stops the plant when the served node
-    ends, and a plant stopped before it ran would say nothing of its arguments.
+    once every node named in ``started`` has: scripts/run stops the plant when the served
+    node ends, and a plant stopped before it ran would say nothing of its arguments.
     """
     (tmp_path / 'scripts').mkdir()
     shutil.copy(ROOT / 'scripts' / 'run', tmp_path / 'scripts' / 'run')
@@ -89,7 +94,7 @@ def _stand_ins(tmp_path, expected):
     nodes.mkdir(parents=True)
     for name in ('muscle_node', 'plant_node', 'group_node', 'arm_plant_node'):
         node = nodes / name
-        others = ' '.join(f'{tmp_path}/{other}.args' for other in expected)
+        others = ' '.join(f'{tmp_path}/{other}.args' for other in started)
         node.write_text(f'#!/usr/bin/env bash\nprintf "%s\\n" "$@" > {tmp_path}/{name}.args\n'
                         f'for _ in $(seq 1000); do ls {others} > /dev/null 2>&1 && exit 0; '
                         'sleep 0.01; done\n')
@@ -117,8 +122,7 @@ def test_each_mode_starts_its_nodes_with_their_files_and_namespace(tmp_path, opt
                                                                    expected):
     # --arm: the group node on config/arm.yaml in /arm (ARGS its own) beside the arm plant
     _stand_ins(tmp_path, expected)
-    result = subprocess.run([str(tmp_path / 'scripts' / 'run'), *options],
-                            capture_output=True, text=True, timeout=60)
+    result = _run_script(tmp_path, *options)
     assert result.returncode == 0, result.stderr
     assert _started(tmp_path) == expected
     if '--arm' in options:
@@ -130,7 +134,7 @@ def test_a_plant_that_dies_of_the_stop_it_is_sent_has_stopped_as_asked(tmp_path)
     # the node ends; the plant, told to stop, dies of the INT (as one does that has not
     # yet set its handlers): the run stopped as asked, exit 0, where a node's own code
     # is passed on
-    expected = {'muscle_node': None, 'plant_node': None}
+    expected = {'muscle_node', 'plant_node'}
     _stand_ins(tmp_path, expected)
     plant = tmp_path / '.venv' / 'lib' / 'sfm_muscle' / 'plant_node'
     plant.write_text(
@@ -138,14 +142,12 @@ def test_a_plant_that_dies_of_the_stop_it_is_sent_has_stopped_as_asked(tmp_path)
         f'exec {sys.executable} -c "import signal, time; '
         'signal.signal(signal.SIGINT, signal.SIG_DFL); '
         f"open('{tmp_path}/plant_node.args', 'w').close(); time.sleep(60)\"\n")
-    result = subprocess.run([str(tmp_path / 'scripts' / 'run')], capture_output=True,
-                            text=True, timeout=60)
+    result = _run_script(tmp_path)
     assert result.returncode == 0, result.stderr
-    assert set(_started(tmp_path)) == set(expected)
+    assert set(_started(tmp_path)) == expected
     served = tmp_path / '.venv' / 'lib' / 'sfm_muscle' / 'muscle_node'
     served.write_text(served.read_text().replace('exit 0', 'exit 3'))
     for said in tmp_path.glob('*.args'):
         said.unlink()
-    result = subprocess.run([str(tmp_path / 'scripts' / 'run')], capture_output=True,
-                            text=True, timeout=60)
+    result = _run_script(tmp_path)
     assert result.returncode == 3, result.stderr
