@@ -158,7 +158,8 @@ def main():
 
     rclpy.init()
     results = {}
-    for name, command in (('relay', [str(ROOT / 'bench' / 'relay_node.py')]),
+    # the relay on the nodes' executor (rclpy's EventsExecutor), as bench_group's
+    for name, command in (('relay', [str(ROOT / 'bench' / 'relay_node.py'), '--events']),
                           ('muscle_node', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' /
                                                'muscle_node')])):
         namespace = f'/bench_{name}'
@@ -216,7 +217,7 @@ def main():
         (r50, r99), r_lost = results['relay'][index]
         rows.append((f'muscle_node {name}, {count} messages at {args.rate:g} Hz, p50 / p99',
                      f'{m50:.3f} / {m99:.3f} ms, lost {m_lost}',
-                     f'bare relay {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
+                     f'bare relay, same executor: {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
                      f'{m50 / r50:.2f}x / {m99 / r99:.2f}x', '<= 1.3x'))
     (m50, m99), _ = results['muscle_node'][1]
     rows.append(('joint_node target -> flexor command, p50 / p99',
