@@ -334,8 +334,10 @@ def test_a_trajectory_is_interpolated_into_the_cores_position_commands(
                                  angle=ANGLES['wrist'], rate=RATES['wrist']),
              'shoulder': joint_path(start, [0.4, 1.2], [-0.1, -0.3], [-0.2, 0.0],
                                     angle=ANGLES['shoulder'], rate=RATES['shoulder'])}
-    second = _trajectory(['wrist'], now + 600_000_000, [0.3], [(-0.2,)])
-    replaced = joint_path(_stamp_seconds(second.header.stamp), [0.3], [-0.2],
+    # (0.7 s of it at 100 Hz: a stall of the loaded machine cannot take the whole of it,
+    # as a 0.3 s one once did, leaving only its held end)
+    second = _trajectory(['wrist'], now + 600_000_000, [0.7], [(-0.2,)])
+    replaced = joint_path(_stamp_seconds(second.header.stamp), [0.7], [-0.2],
                           angle=ANGLES['wrist'])
     count = len(plugin.sent)
     trajectories.publish(first)
