@@ -13,6 +13,7 @@ import re
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy
 import pytest
@@ -51,9 +52,20 @@ def ros2(ros_context):
                    if k not in ('VIRTUAL_ENV', 'PYTHONPATH', 'AMENT_PREFIX_PATH',
                                 'LD_LIBRARY_PATH', '_ROS_WHEELS_BOOTSTRAP_COMPLETE')}
 
+    def attempt(command, timeout):
+        return subprocess.run(['bash', '-c', setup + command], capture_output=True,
+                              text=True, env=environment, timeout=timeout, cwd=ROOT)
+
     def run(command, check=True, timeout=60):
-        result = subprocess.run(['bash', '-c', setup + command], capture_output=True,
-                                text=True, env=environment, timeout=timeout, cwd=ROOT)
+        try:
+            result = attempt(command, timeout)
+        except subprocess.TimeoutExpired:
+            # ros2's daemon can wedge (ros2/ros2cli#702): every call that asks it hangs,
+            # `ros2 daemon stop` too, as a whole suite's run here once saw from one test
+            # to the module's end. It is the CLI's cache of the graph, not what is
+            # tested: killed, the call is made once more, which starts a fresh one
+            kill_daemon()
+            result = attempt(command, timeout)
         if check:
             assert result.returncode == 0, f'{command}:\n{result.stdout}\n{result.stderr}'
         return result
@@ -64,8 +76,28 @@ def ros2(ros_context):
                                 env=environment, cwd=ROOT, start_new_session=True)
     run.start = start
     yield run
-    # the daemon that ros2's graph commands start must not outlive the tests
-    run('ros2 daemon stop', check=False)
+    # the daemon that ros2's graph commands start must not outlive the tests (nor a
+    # wedged one, which `ros2 daemon stop` waits on for ever, the next module)
+    try:
+        attempt('ros2 daemon stop', timeout=15)
+    except subprocess.TimeoutExpired:
+        kill_daemon()
+
+
+def kill_daemon():
+    """SIGKILL to this run's ros2 daemon (its domain's), if it runs."""
+    # its command line: ... --name ros2-daemon --ros-domain-id N --rmw-implementation ...
+    mark = ['ros2-daemon', '--ros-domain-id', os.environ['ROS_DOMAIN_ID']]
+    for cmdline in Path('/proc').glob('[0-9]*/cmdline'):
+        try:
+            words = cmdline.read_bytes().decode(errors='replace').split('\0')
+        except OSError:
+            continue                    # a process that ended meanwhile
+        if any(words[i:i + 3] == mark for i in range(len(words))):
+            try:
+                os.kill(int(cmdline.parent.name), signal.SIGKILL)
+            except ProcessLookupError:
+                pass
 
 
 def stop(process):
