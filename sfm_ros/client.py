@@ -241,14 +241,25 @@ def _publish(client: Client, args, pressures) -> None:
     client.wait_for_publishers(force_sub)
     period = 1.0 / args.rate
     for gauge in pressures:
-        length_pub.publish(Float64(data=args.length))
-        pressure_pub.publish(pressure_message(gauge, args.reference, args.ambient,
-                                              client.get_clock().now().to_msg()))
-        end = time.monotonic() + period
-        while time.monotonic() < end:
-            rclpy.spin_once(client, timeout_sec=max(0.0, end - time.monotonic()))
+        pace = time.monotonic() + period
+        end = time.monotonic() + client.timeout
+        answered = len(forces)
+        while True:
+            length_pub.publish(Float64(data=args.length))
+            pressure_pub.publish(pressure_message(gauge, args.reference, args.ambient,
+                                                  client.get_clock().now().to_msg()))
+            # the node's side of the match can lag ours, and a best-effort pair or answer
+            # sent before it is lost (a one-shot pub then printed a null force): the
+            # pair again every 0.2 s until a force comes, within --timeout
+            resend = time.monotonic() + 0.2
+            while time.monotonic() < resend and len(forces) == answered:
+                rclpy.spin_once(client, timeout_sec=0.05)
+            if len(forces) > answered or time.monotonic() > end:
+                break
+        while time.monotonic() < pace:
+            rclpy.spin_once(client, timeout_sec=max(0.0, pace - time.monotonic()))
         _print({'pressure': gauge, 'length': args.length,
-                'force': forces[-1] if forces else None})
+                'force': forces[-1] if len(forces) > answered else None})
 
 
 def _group_publish(client: Client, args) -> None:

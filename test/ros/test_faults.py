@@ -773,8 +773,12 @@ def test_the_plants_watchdog_holds_a_valve_whose_safe_state_is_hold(probe, ros_c
                 FluidPressure(fluid_pressure=AMBIENT + 2e5), \
                 FluidPressure(fluid_pressure=AMBIENT + 5e4)
         else:
-            kind, topic, filling, next_one = Float64, 'valve_command', Float64(data=0.5), \
-                Float64(data=0.5)
+            # a slow fill (u = 0.05): at u = 0.5 a probe that sees the stream late on a
+            # loaded machine sent fills for longer, and the chamber held near the fibres'
+            # limit (4-5 bar at 95 mm), where the next fill left the model and froze the
+            # plant short of "filling again" (twice, in CI runs)
+            kind, topic, filling, next_one = Float64, 'valve_command', Float64(data=0.05), \
+                Float64(data=0.05)
         command = probe.create_publisher(kind, f'{namespace}/{topic}', RELIABLE)
         probe.wait_for(lambda: command.get_subscription_count() > 0 and pressures,
                        'the plant to listen and stream', timeout=START)
