@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_node.py [--seconds 10] [--rate 1000]
 
 Starts the muscle node, the joint node (the prototype joint, at 0.1 rad) and
-bench/relay_node.py (on the nodes' executor) as their own processes (own ROS domain,
+bench/relay_node.py (on the same executor) as their own processes (own ROS domain,
 localhost discovery) and publishes to each at ``--rate``, ``--seconds`` a stream in all,
 in five turns: all the streams take a fifth of their messages in each turn, so that a
 drift of this shared machine falls on every node and its baseline alike. Measured: the
@@ -169,8 +169,8 @@ def main():
     flexor_commands = [joint_inverse(joint, ANGLE, t, 40.0).flexor_pressure + AMBIENT
                        for t in torques]
     library = Path(sys.prefix) / 'lib' / 'sfm_muscle'
-    # the relay on the nodes' executor (rclpy's EventsExecutor), as bench_group's
-    commands_of = {'relay': [str(ROOT / 'bench' / 'relay_node.py'), '--events'],
+    # the relay on the muscle and joint nodes' executor (rclpy's default)
+    commands_of = {'relay': [str(ROOT / 'bench' / 'relay_node.py')],
                    'muscle_node': [str(library / 'muscle_node')],
                    'joint_node': [str(library / 'joint_node')]}
     #: per stream: its node, in and out topics and types, values sent, replies expected,

@@ -54,8 +54,8 @@ class Relay(Node):
 def main():
     """Run the relay until SIGINT, on the executor the first argument names.
 
-    ``--events``: rclpy's EventsExecutor (the model nodes'), else rclpy's default one
-    (the simulated rigs'), so that each bench compares a node with a relay on its own
+    ``--events``: rclpy's EventsExecutor (the group node's), else rclpy's default one
+    (the muscle node's), so that each bench compares a node with a relay on its own
     executor.
     """
     events = sys.argv[1:2] == ['--events']

@@ -32,7 +32,6 @@ that last state (the status says which joint and why).
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
 from sfm_core.control.arm import (ARM_PLANT_FILE, Arm, ArmStepper, arm_initial_states,
@@ -282,7 +281,7 @@ def main(args=None) -> int:
     hung at its exit after SIGINT (Fast DDS's participant factory torn down at exit,
     spinning in DomainParticipant::set_listener), which stalled the README's arm tour.
     """
-    return run(ArmPlantNode, ARM_PLANT_FILE, args, SingleThreadedExecutor)
+    return run(ArmPlantNode, ARM_PLANT_FILE, args)
 
 
 if __name__ == '__main__':

@@ -33,6 +33,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
+from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -711,7 +712,7 @@ class _Outgoing:
 
 def main(args=None) -> int:
     """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
-    return run(GroupNode, GROUP_FILE, args)
+    return run(GroupNode, GROUP_FILE, args, EventsExecutor)
 
 
 if __name__ == '__main__':

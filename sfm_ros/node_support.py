@@ -29,7 +29,6 @@ from rclpy.exceptions import ParameterException
 from rclpy.logging import LoggingSeverity
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -553,15 +552,11 @@ def _refused(args, reason: str):
 
 
 def run(node_class: Callable[[], Node], schema: FileSchema, args=None,
-        executor_class=EventsExecutor) -> int:
+        executor_class=SingleThreadedExecutor) -> int:
     """Run a node until SIGINT or SIGTERM; 2 for arguments it cannot start with.
 
-    ``executor_class`` spins it: rclpy's EventsExecutor for the model nodes, whose
-    messages come at 1 kHz (its dispatch costs a fraction of the default executor's,
-    which builds its wait set again at every message: on it the joint node's 44 entities
-    took a quarter of its latency; bench_node's joint p50 / p99 went from 0.63 / 3.3 ms
-    to 0.43 / 2.0 ms on the events executor), or rclpy's
-    SingleThreadedExecutor (the simulated rigs, whose 1 kHz timer it serves).
+    ``executor_class`` spins it: rclpy's SingleThreadedExecutor, or (the group node, whose
+    messages come at 1 kHz) rclpy's EventsExecutor, whose dispatch costs a fraction.
     """
     argv = sys.argv if args is None else args
     # a crash in the middleware's threads (a node under load once ended in SIGSEGV at

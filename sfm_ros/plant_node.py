@@ -36,7 +36,6 @@ import math
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
@@ -237,11 +236,8 @@ class PlantNode(SimulatedNode):
 
 
 def main(args=None) -> int:
-    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with.
-
-    On rclpy's default executor, as the arm plant node (why: there).
-    """
-    return run(PlantNode, PLANT_FILE, args, SingleThreadedExecutor)
+    """Run the node until SIGINT or SIGTERM; 2 for arguments it cannot start with."""
+    return run(PlantNode, PLANT_FILE, args)
 
 
 if __name__ == '__main__':
