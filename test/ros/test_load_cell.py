@@ -13,7 +13,7 @@ from std_msgs.msg import Float64
 
 from sfm_core import load_parameters, solve_force
 from sfm_core.design.recording import RecordingOptions, quasi_static_windows, read_series
-from rostest_support import AMBIENT, CONFIG, EXECUTABLE, NodeProcess
+from rostest_support import AMBIENT, CONFIG, EXECUTABLE, NodeProcess, ros2cli_build_result
 
 PLANT = [str(EXECUTABLE.with_name('plant_node'))]
 
@@ -36,6 +36,10 @@ def recorded_plant(ros_context):
     rate span, and a 1.5 s recording held no quiet 0.5 s: the recorder and the fit are
     what the tests of a recording judge, not the plant's pace (test_plant_pace's).
     """
+    # not beside a clean clone's background build of the ros2 CLI (conftest.py), which
+    # took both cores from a recording in a CI run: 889 messages of 1200, 18 forces
+    # unmatched of 278, where 5 % may be
+    ros2cli_build_result()
     node = NodeProcess('/cell', '-p', 'load_cell_noise:=0.01', '-p', 'publish_rate:=200.0',
                        params_file=CONFIG.with_name('plant.yaml'), command=PLANT)
     yield node
