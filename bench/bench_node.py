@@ -2,16 +2,14 @@
 
     .venv/bin/python bench/bench_node.py [--seconds 10] [--rate 1000]
 
-Starts the muscle node, the joint node (the prototype joint, at 0.1 rad) and
-bench/relay_node.py (on the same executor) as their own processes (own ROS domain,
-localhost discovery) and publishes to each at ``--rate``, ``--seconds`` a stream in all,
-in five turns: all the streams take a fifth of their messages in each turn, so that a
-drift of this shared machine falls on every node and its baseline alike. Measured: the
-latency from publishing a pressure to receiving the force it produces (p50, p99) and
-the messages lost, for the muscle node and the relay; the same for the feed-forward
-stream (force_target to pressure_command); from a torque and stiffness target to the
-joint node's flexor pressure command, against the muscle node's feed-forward; and the
-round trip of the inverse_pressure service.
+Starts the muscle node and bench/relay_node.py as their own processes (own ROS domain,
+localhost discovery) and, for each, publishes pressures at ``--rate`` for ``--seconds``
+and measures the latency from publishing a pressure to receiving the force it produces
+(p50, p99) and the messages lost; the same for the feed-forward stream (force_target to
+pressure_command); and the round trip of the inverse_pressure service. Then the joint
+node (the prototype joint, at 0.1 rad): from a torque and stiffness target to the
+flexor's pressure command, against the muscle node's feed-forward stream of the same
+run.
 
 Each message carries a distinct value, so every reply is matched to its request: the
 expected force of each pressure is computed beforehand with the same core call.
@@ -47,8 +45,6 @@ ROOT = Path(__file__).resolve().parent.parent
 AMBIENT = 101325.0
 LENGTH = 0.095
 ANGLE = 0.1
-#: The turns the joint node and the muscle node's feed-forward take, one after the other.
-ROUNDS = 5
 
 
 #: The nodes' arguments: the length or angle is sent once before a stream of targets,
@@ -82,17 +78,14 @@ def percentiles(latencies):
 class Driver(Node):
     """Publishes at a fixed rate and matches each reply to its request by value."""
 
-    def __init__(self, namespace, name='bench_driver'):
-        super().__init__(name)
+    def __init__(self, namespace):
+        super().__init__('bench_driver')
         self.ns = namespace
         self.received = {}
 
     def run_stream(self, in_type, in_topic, out_type, out_topic, values, expected,
-                   make_message, read_reply, rate, extra=None, raw=False):
-        """Publish ``values`` at ``rate``; return ((p50, p99) [ms], messages lost).
-
-        With ``raw``, the latencies themselves [s] in place of (p50, p99).
-        """
+                   make_message, read_reply, rate, extra=None):
+        """Publish ``values`` at ``rate``; return ((p50, p99) [ms], messages lost)."""
         publisher = self.create_publisher(in_type, f'{self.ns}/{in_topic}', OUTPUT_QOS)
         arrivals = {}
         lookup = {value: index for index, value in enumerate(expected)}
@@ -126,7 +119,7 @@ class Driver(Node):
         self.destroy_subscription(subscription)
         self.destroy_publisher(publisher)
         latencies = [arrivals[i] - sent[i] for i in arrivals]
-        return (latencies if raw else percentiles(latencies)), len(values) - len(arrivals)
+        return percentiles(latencies), len(values) - len(arrivals)
 
     def service_round_trips(self, count):
         """Call inverse_pressure ``count`` times; return (p50, p99) [ms]."""
@@ -163,138 +156,103 @@ def main():
     assert all((p + AMBIENT) - AMBIENT == p for p in gauges)
     commands = [solve_pressure(muscle, t, LENGTH).pressure + AMBIENT for t in targets]
 
-    torques = [1.0 + 4.0 * k / count for k in range(count)]
-    joint = load_joint()
-    # distinct torques at a stiffness both muscles give with room to spare at 0.1 rad
-    flexor_commands = [joint_inverse(joint, ANGLE, t, 40.0).flexor_pressure + AMBIENT
-                       for t in torques]
-    library = Path(sys.prefix) / 'lib' / 'sfm_muscle'
-    # the relay on the muscle and joint nodes' executor (rclpy's default)
-    commands_of = {'relay': [str(ROOT / 'bench' / 'relay_node.py')],
-                   'muscle_node': [str(library / 'muscle_node')],
-                   'joint_node': [str(library / 'joint_node')]}
-    #: per stream: its node, in and out topics and types, values sent, replies expected,
-    #: the message of a value, the value of a reply
-    streams = {
-        ('relay', 'forward'): (FluidPressure, 'pressure', Float64, 'force', gauges,
-                               [p + AMBIENT for p in gauges], _pressure, _data),
-        ('muscle_node', 'forward'): (FluidPressure, 'pressure', Float64, 'force', gauges,
-                                     forces, _pressure, _data),
-        ('relay', 'feed'): (Float64, 'force_target', FluidPressure, 'pressure_command',
-                            targets, targets, _float, _fluid),
-        ('muscle_node', 'feed'): (Float64, 'force_target', FluidPressure,
-                                  'pressure_command', targets, commands, _float, _fluid),
-        ('joint_node', 'target'): (JointTarget, 'target', FluidPressure,
-                                   'flexor/pressure_command', torques, flexor_commands,
-                                   _joint_target, _fluid)}
-
     rclpy.init()
-    processes = {name: start(command, f'/bench_{name}',
-                             *(() if name == 'relay' else NODE_ARGUMENTS))
-                 for name, command in commands_of.items()}
-    drivers = {name: Driver(f'/bench_{name}', f'bench_driver_{name}') for name in processes}
-    latencies = {stream: [] for stream in streams}
-    lost = dict.fromkeys(streams, 0)
-    try:
-        inputs = {name: _input_sender(driver, name) for name, driver in drivers.items()}
-        size = count // ROUNDS
-        # all the streams in turns, ROUNDS of them: a drift of this shared machine falls
-        # on each node and its baseline alike (one node after the other, the joint
-        # node's ratio wandered from 1.14x to 1.32x in three runs on a quiet machine)
-        for turn in range(ROUNDS):
-            part = slice(turn * size, (turn + 1) * size)
-            for (name, kind), (in_type, in_topic, out_type, out_topic, values, expected,
-                               make, read) in streams.items():
-                times, missing = drivers[name].run_stream(
-                    in_type, in_topic, out_type, out_topic, values[part], expected[part],
-                    make, read, args.rate, extra=inputs[name], raw=True)
-                latencies[name, kind] += times
-                lost[name, kind] += missing
-        service = drivers['muscle_node'].service_round_trips(1000)
-    finally:
-        for name, driver in drivers.items():
-            driver.destroy_node()
-            stop(processes[name])
-    rclpy.try_shutdown()
-    measured = {stream: (percentiles(latencies[stream]), lost[stream]) for stream in streams}
+    results = {}
+    for name, command in (('relay', [str(ROOT / 'bench' / 'relay_node.py')]),
+                          ('muscle_node', [str(Path(sys.prefix) / 'lib' / 'sfm_muscle' /
+                                               'muscle_node')])):
+        namespace = f'/bench_{name}'
+        process = start(command, namespace, *(() if name == 'relay' else NODE_ARGUMENTS))
+        driver = Driver(namespace)
+        try:
+            length_pub = driver.create_publisher(Float64, f'{namespace}/length', OUTPUT_QOS)
 
-    print(f'{count} messages at {args.rate:g} Hz per stream, in {ROUNDS} turns; latency '
-          'p50 / p99 [ms], lost')
-    for (name, kind), ((p50, p99), missing) in measured.items():
-        print(f'{name:>12}  {STREAM_NAMES[kind]:<34} {p50:6.3f} / {p99:6.3f}  '
-              f'lost {missing:5d}')
-    print(f'{"muscle_node":>12}  inverse_pressure service round trip p50 / p99: '
-          f'{service[0]:.3f} / {service[1]:.3f} ms')
-    for kind in ('forward', 'feed'):
-        (m50, m99), _ = measured['muscle_node', kind]
-        (r50, r99), _ = measured['relay', kind]
-        print(f'muscle_node / relay, {STREAM_NAMES[kind]}: p50 x{m50 / r50:.2f}, '
-              f'p99 x{m99 / r99:.2f} (target <= 1.3)')
-    (j50, j99), j_lost = measured['joint_node', 'target']
-    (m50, m99), m_lost = measured['muscle_node', 'feed']
+            def send_length():
+                for _ in range(20):
+                    length_pub.publish(Float64(data=LENGTH))
+                    rclpy.spin_once(driver, timeout_sec=0.01)
+
+            relay = name == 'relay'
+            forward = driver.run_stream(
+                FluidPressure, 'pressure', Float64, 'force',
+                gauges, [p + AMBIENT for p in gauges] if relay else forces,
+                lambda p: FluidPressure(fluid_pressure=p + AMBIENT),
+                lambda m: m.data, args.rate, extra=send_length)
+            stream = driver.run_stream(
+                Float64, 'force_target', FluidPressure, 'pressure_command',
+                targets, targets if relay else commands,
+                lambda t: Float64(data=t), lambda m: m.fluid_pressure, args.rate)
+            service = None if relay else driver.service_round_trips(1000)
+            results[name] = (forward, stream, service)
+        finally:
+            driver.destroy_node()
+            stop(process)
+    joint = joint_stream(count, args.rate)
+    rclpy.try_shutdown()
+
+    print(f'{count} messages at {args.rate:g} Hz per stream; latency p50 / p99 [ms], lost')
+    for name, (forward, stream, service) in results.items():
+        (f50, f99), f_lost = forward
+        (s50, s99), s_lost = stream
+        print(f'{name:>12}  pressure->force  {f50:6.3f} / {f99:6.3f}  lost {f_lost:5d}   '
+              f'force_target->pressure_command  {s50:6.3f} / {s99:6.3f}  lost {s_lost:5d}')
+        if service:
+            print(f'{"":>12}  inverse_pressure service round trip p50 / p99: '
+                  f'{service[0]:.3f} / {service[1]:.3f} ms')
+    (j50, j99), j_lost = joint
+    print(f'{"joint_node":>12}  target->flexor/pressure_command  {j50:6.3f} / {j99:6.3f}  '
+          f'lost {j_lost:5d}')
+    for index, name in ((0, 'pressure->force'), (1, 'force_target->pressure_command')):
+        (m50, m99), _ = results['muscle_node'][index]
+        (r50, r99), _ = results['relay'][index]
+        print(f'muscle_node / relay, {name}: p50 x{m50 / r50:.2f}, p99 x{m99 / r99:.2f} '
+              '(target <= 1.3)')
+    (m50, m99), _ = results['muscle_node'][1]
     print(f'joint_node target / muscle_node feed-forward: p50 x{j50 / m50:.2f}, '
           f'p99 x{j99 / m99:.2f} (target <= 1.2)')
     rows = []
-    for kind in ('forward', 'feed'):
-        (m50, m99), m_lost = measured['muscle_node', kind]
-        (r50, r99), r_lost = measured['relay', kind]
-        rows.append((f'muscle_node {STREAM_NAMES[kind].replace("->", " -> ")}, {count} '
-                     f'messages at {args.rate:g} Hz in {ROUNDS} turns with the relay and '
-                     'the joint node, p50 / p99',
+    for index, name in ((0, 'pressure -> force'), (1, 'force_target -> pressure_command')):
+        (m50, m99), m_lost = results['muscle_node'][index]
+        (r50, r99), r_lost = results['relay'][index]
+        rows.append((f'muscle_node {name}, {count} messages at {args.rate:g} Hz, p50 / p99',
                      f'{m50:.3f} / {m99:.3f} ms, lost {m_lost}',
-                     f'bare relay, same executor: {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
+                     f'bare relay {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
                      f'{m50 / r50:.2f}x / {m99 / r99:.2f}x', '<= 1.3x'))
-    (m50, m99), m_lost = measured['muscle_node', 'feed']
-    rows.append((f'joint_node target -> flexor command, {count} messages at {args.rate:g} '
-                 f'Hz in {ROUNDS} turns with the muscle node and the relay, p50 / p99',
+    (m50, m99), _ = results['muscle_node'][1]
+    rows.append(('joint_node target -> flexor command, p50 / p99',
                  f'{j50:.3f} / {j99:.3f} ms, lost {j_lost}',
-                 f'muscle_node feed-forward, same turns: {m50:.3f} / {m99:.3f} ms, '
-                 f'lost {m_lost}', f'{j50 / m50:.2f}x / {j99 / m99:.2f}x', '<= 1.2x'))
-    rows.append(('muscle_node inverse_pressure service round trip, 1000 calls, p50 / p99',
-                 f'{service[0]:.3f} / {service[1]:.3f} ms', '', '', ''))
+                 f'muscle_node feed-forward {m50:.3f} / {m99:.3f} ms',
+                 f'{j50 / m50:.2f}x / {j99 / m99:.2f}x', '<= 1.2x'))
     report.record('bench_node', rows)
 
 
-#: The streams' names as the bench prints them.
-STREAM_NAMES = {'forward': 'pressure->force', 'feed': 'force_target->pressure_command',
-                'target': 'target->flexor/pressure_command'}
-
-
-def _pressure(gauge):
-    return FluidPressure(fluid_pressure=gauge + AMBIENT)
-
-
-def _float(value):
-    return Float64(data=value)
-
-
-def _joint_target(torque):
-    return JointTarget(torque=torque, stiffness=40.0)
-
-
-def _data(message):
-    return message.data
-
-
-def _fluid(message):
-    return message.fluid_pressure
-
-
-def _input_sender(driver, name):
-    """What ``name`` needs before a stream: the length (muscle, relay) or the angle."""
-    if name == 'joint_node':
-        publisher = driver.create_publisher(JointState, f'{driver.ns}/joint_states',
+def joint_stream(count, rate):
+    """The joint node's target -> flexor command stream: ((p50, p99) [ms], lost)."""
+    joint = load_joint()
+    # distinct torques at a stiffness both muscles give with room to spare at 0.1 rad
+    torques = [1.0 + 4.0 * k / count for k in range(count)]
+    commands = [joint_inverse(joint, ANGLE, t, 40.0).flexor_pressure + AMBIENT
+                for t in torques]
+    namespace = '/bench_joint'
+    process = start([str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'joint_node')],
+                    namespace, *NODE_ARGUMENTS)
+    driver = Driver(namespace)
+    try:
+        angle_pub = driver.create_publisher(JointState, f'{namespace}/joint_states',
                                             OUTPUT_QOS)
-        message = JointState(name=['joint'], position=[ANGLE])
-    else:
-        publisher = driver.create_publisher(Float64, f'{driver.ns}/length', OUTPUT_QOS)
-        message = Float64(data=LENGTH)
 
-    def send():
-        for _ in range(20):
-            publisher.publish(message)
-            rclpy.spin_once(driver, timeout_sec=0.01)
-    return send
+        def send_angle():
+            for _ in range(20):
+                angle_pub.publish(JointState(name=['joint'], position=[ANGLE]))
+                rclpy.spin_once(driver, timeout_sec=0.01)
+
+        return driver.run_stream(
+            JointTarget, 'target', FluidPressure, 'flexor/pressure_command', torques,
+            commands, lambda t: JointTarget(torque=t, stiffness=40.0),
+            lambda m: m.fluid_pressure, rate, extra=send_angle)
+    finally:
+        driver.destroy_node()
+        stop(process)
 
 
 if __name__ == '__main__':
