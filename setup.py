@@ -11,7 +11,8 @@ import warnings
 from setuptools import setup
 
 #: The modules mypyc compiles: the solver kernel, and the plant's rates on it.
-KERNEL_MODULES = ['sfm_core/equilibrium.py', 'sfm_core/kernel.py', 'sfm_core/plant/kernel.py']
+KERNEL_MODULES = ['sfm_core/equilibrium.py', 'sfm_core/kernel.py', 'sfm_core/joint_kernel.py',
+                  'sfm_core/plant/kernel.py']
 
 
 def native_kernel():

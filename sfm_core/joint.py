@@ -30,11 +30,11 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
-from .equilibrium import curve_point, fibre_strain, force_sensitivities, shape_functions
+from .equilibrium import curve_point, fibre_strain, shape_functions
 from .parameter_file import JOINT_NODE_SETTINGS, FileSchema, load_file
 from .params import PARAMETER_SPECS, MuscleParameters, ParameterSpec, check_value, spec_types
 from .results import Equilibrium, Status, as_float, scalar_floats
-from .kernel import slack_angle
+from .joint_kernel import series_strain_angle, wall_angle_newton
 from .solve import equilibrium_at, solve_force, solve_pressure, stiffness
 
 #: Iterations of the co-contraction search before it gives up (NOT_CONVERGED).
@@ -43,8 +43,6 @@ MAX_ITERATIONS = 100
 #: monotonically along it.
 _SAMPLES = 16
 _TOLERANCE = 1e-12
-#: Newton steps before the inverse falls back to the sampled search (it takes 5-7).
-_NEWTON_ITERATIONS = 30
 _HALF_PI = 0.5 * math.pi
 
 
@@ -559,7 +557,7 @@ def _strain_angle(c, length: float, strain: float) -> float:
     from the series root (l / l0) (1 + phi^2 / 6) - 1 = strain, which lies right of
     the root, falls to it. 0 where even the straight tube's fibres are strained more.
     """
-    phi = _series_strain_angle(c, length, strain)
+    phi = series_strain_angle(c, length, strain)
     for _ in range(MAX_ITERATIONS):
         if phi <= 0.0:
             return 0.0
@@ -569,12 +567,6 @@ def _strain_angle(c, length: float, strain: float) -> float:
         if abs(step) <= _TOLERANCE * phi:
             break
     return max(phi, 0.0)
-
-
-def _series_strain_angle(c, length: float, strain: float) -> float:
-    """The root of the strain's series (l / l0) (1 + phi^2 / 6) - 1 = ``strain``, <= pi / 2."""
-    return min(math.sqrt(6.0 * max((1.0 + strain) * c.initial_length / length - 1.0, 0.0)),
-               _HALF_PI)
 
 
 def _pull_spans(joint, angle):
@@ -726,70 +718,19 @@ def _co_contraction_search(joint, angle, torque, target, ends, floor):
 def _newton(joint, angle, torque, target):
     """The state for (``torque``, ``target``) by Newton on the muscles' wall angles, or None.
 
-    Along its equilibrium curve each muscle's pull F_i and stiffness k_i depend on its
-    wall angle phi_i alone (eq. 4 gives the pressure), so the joint's equations
-
-        F1(phi1) - F2(phi2) = tau / r,    k1(phi1) + k2(phi2) = K / r^2
-
-    are two in (phi1, phi2), with no inner solve. dk_i/dphi_i comes from a forward
-    difference first, then from the last two iterates (secant); each angle starts and
-    stays where its fibres are taut (:func:`_newton_start`). None where it does not
-    settle, within _NEWTON_ITERATIONS, with both muscles pulling on their physical
-    branches within the pressure bound: the sampled search decides then.
+    :func:`sfm_core.joint_kernel.wall_angle_newton` on the joint's lengths at ``angle``.
+    None where it does not settle with both muscles pulling on their physical branches
+    within the pressure bound: the sampled search decides then.
     """
     r = joint.pulley_radius
-    c1, c2 = joint.flexor.constants, joint.extensor.constants
     l1, l2 = joint.lengths(angle)
-    (lo1, x1), (lo2, x2) = _newton_start(c1, l1), _newton_start(c2, l2)
-    if not (x1 > 0.0 and x2 > 0.0):
-        return None                    # a muscle whose fibres are at their limit straight
-    torque_pull, stiffness_sum = torque / r, target / (r * r)
-    q1, k1 = _branch_point(c1, l1, x1)
-    q2, k2 = _branch_point(c2, l2, x2)
-    # the first slopes of k by a forward difference
-    h1, h2 = 1e-7 * x1, 1e-7 * x2
-    slope1 = (_branch_point(c1, l1, x1 + h1, False)[1] - k1) / h1
-    slope2 = (_branch_point(c2, l2, x2 + h2, False)[1] - k2) / h2
-    for _ in range(_NEWTON_ITERATIONS):
-        g1, g2 = q1.force - q2.force - torque_pull, k1 + k2 - stiffness_sum
-        a, b = q1.force_slope, -q2.force_slope
-        determinant = a * slope2 - b * slope1
-        if not (determinant != 0.0 and math.isfinite(determinant)):
-            return None
-        step1 = (slope2 * g1 - b * g2) / determinant
-        step2 = (a * g2 - slope1 * g1) / determinant
-        # kept where the fibres are taut (below, the curve is not the muscle's)
-        new1 = min(max(x1 - step1, lo1), _HALF_PI)
-        new2 = min(max(x2 - step2, lo2), _HALF_PI)
-        p1, new_k1 = _branch_point(c1, l1, new1)
-        p2, new_k2 = _branch_point(c2, l2, new2)
-        if new1 != x1:
-            slope1 = (new_k1 - k1) / (new1 - x1)
-        if new2 != x2:
-            slope2 = (new_k2 - k2) / (new2 - x2)
-        x1, x2, q1, q2, k1, k2 = new1, new2, p1, p2, new_k1, new_k2
-        # a step this small leaves an error far below rounding (the last was ~1e-3 of it)
-        if abs(step1) <= 1e-9 * x1 and abs(step2) <= 1e-9 * x2:
-            return _newton_state(joint, angle, (x1, x2), (q1, q2), (k1, k2))
-    return None
-
-
-def _newton_start(c, length: float):
-    """``(lowest, first)`` wall angle [rad] of the Newton search of one muscle.
-
-    The lowest is where its fibres tighten, the solves' own start (below the exact
-    angle by at most 7e-4 at 10 % contraction); the first is 0.3 of the way from there
-    to about where the fibres reach their limit, from the strain's series.
-    """
-    lowest = slack_angle(c, length)
-    limit = _series_strain_angle(c, length, c.max_fibre_strain)
-    return lowest, lowest + 0.3 * max(limit - lowest, 0.0)
-
-
-def _branch_point(c, length: float, phi: float, with_force: bool = True):
-    """``(curve point, k)``: the equilibrium curve at ``phi`` and dF/dl [N/m] there."""
-    point = curve_point(c, length, phi, with_force)
-    return point, force_sensitivities(c, point.pressure, length, phi, point)[0]
+    point = wall_angle_newton(joint.flexor.constants, l1, joint.extensor.constants, l2,
+                              torque / r, target / (r * r))
+    if point is None:
+        return None
+    return _newton_state(joint, angle, (point.flexor_angle, point.extensor_angle),
+                         (point.flexor_point, point.extensor_point),
+                         (point.flexor_stiffness, point.extensor_stiffness))
 
 
 def _newton_state(joint, angle, x, points, k):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from sfm_core import MuscleParameters, equilibrium, kernel, load_parameters
+from sfm_core import MuscleParameters, equilibrium, joint_kernel, kernel, load_parameters
 from sfm_core.plant import kernel as plant_kernel
 
 STORED = Path(__file__).with_name('data') / 'prototype_40_digits.json'
@@ -24,7 +24,7 @@ def pytest_sessionstart(session):
     Python imports a compiled module before the source beside it, so an edit of the
     kernel would go untested until scripts/setup compiles it again.
     """
-    for module in (equilibrium, kernel, plant_kernel):
+    for module in (equilibrium, kernel, joint_kernel, plant_kernel):
         built = Path(module.__file__)
         source = built.with_name(module.__name__.rsplit('.', 1)[-1] + '.py')
         if built != source and built.stat().st_mtime < source.stat().st_mtime:

@@ -8,16 +8,19 @@ as plain Python, as mypyc's build (where set-up compiled it) and as numba's must
 the same answers.
 """
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sfm_core import (PARAMETER_SPECS, MuscleParameters, Status, solve_force, solve_length,
                       solve_pressure, stiffness, threshold_pressure)
-from sfm_core import compiled, kernel
+from sfm_core import compiled, joint_kernel, kernel
 from sfm_core.solve import equilibrium_at
-from sfm_core.joint import JointParameters, joint_forward, joint_inverse, least_co_contraction
+from sfm_core.joint import (JointParameters, joint_forward, joint_inverse, least_co_contraction,
+                            load_joint)
 
 #: The kernel as plain Python, whether Python imported it so or as mypyc's build.
 PLAIN_KERNEL = compiled.plain_copies('_plain')[kernel]
@@ -213,3 +216,35 @@ def test_joints_over_the_declared_ranges(seed):
     # pressures, the least not the one drawn; or below its force's resolution) is the
     # rare miss
     assert solved >= 0.9 * targets, (solved, targets)
+
+
+def test_the_plain_and_the_mypyc_joint_newton_agree():
+    # the joint inverse's Newton as plain Python (its source loaded again) against the
+    # module Python imported (mypyc's build where set-up compiled it): the same floats
+    spec = importlib.util.spec_from_file_location(
+        'sfm_core._plain_joint_kernel', Path(joint_kernel.__file__).with_name('joint_kernel.py'))
+    plain = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(plain)
+    rng = np.random.default_rng(9)
+    # drawn joints, and the prototype, whose targets the Newton mostly settles on
+    joints = [draw_joint(rng) for _ in range(150)] + [load_joint()] * 50
+    settled = 0
+    for joint in joints:
+        angle = float(rng.uniform(joint.min_angle, joint.max_angle))
+        l1, l2 = joint.lengths(angle)
+        r = joint.pulley_radius
+        for _ in range(5):
+            # a target the joint gives (the forward solve at pressures under its bound),
+            # or now and then one drawn wide of anything it gives
+            state = joint_forward(joint, angle, *rng.uniform(0, joint.max_pressure, 2))
+            torque, stiffness = ((state.torque, state.stiffness) if rng.random() < 0.8
+                                 and math.isfinite(state.torque) else rng.normal(0, 1e3, 2))
+            inputs = (joint.flexor.constants, l1, joint.extensor.constants, l2,
+                      float(torque) / r, float(stiffness) / (r * r))
+            ours = plain.wall_angle_newton(*inputs)
+            theirs = joint_kernel.wall_angle_newton(*inputs)
+            assert (ours is None) == (theirs is None), inputs
+            if ours is not None:
+                settled += 1
+                assert tuple(ours) == tuple(theirs), inputs
+    assert settled > 80      # the draw reaches the Newton's answers, not only its refusals
