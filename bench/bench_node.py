@@ -8,8 +8,8 @@ and measures the latency from publishing a pressure to receiving the force it pr
 (p50, p99) and the messages lost; the same for the feed-forward stream (force_target to
 pressure_command); and the round trip of the inverse_pressure service. Then the joint
 node (the prototype joint, at 0.1 rad): from a torque and stiffness target to the
-flexor's pressure command, against the muscle node's feed-forward stream of the same
-run.
+flexor's pressure command, against the muscle node's feed-forward stream, the two
+nodes running at once and taking five turns each.
 
 Each message carries a distinct value, so every reply is matched to its request: the
 expected force of each pressure is computed beforehand with the same core call.
@@ -45,6 +45,8 @@ ROOT = Path(__file__).resolve().parent.parent
 AMBIENT = 101325.0
 LENGTH = 0.095
 ANGLE = 0.1
+#: The turns the joint node and the muscle node's feed-forward take, one after the other.
+ROUNDS = 5
 
 
 #: The nodes' arguments: the length or angle is sent once before a stream of targets,
@@ -78,14 +80,17 @@ def percentiles(latencies):
 class Driver(Node):
     """Publishes at a fixed rate and matches each reply to its request by value."""
 
-    def __init__(self, namespace):
-        super().__init__('bench_driver')
+    def __init__(self, namespace, name='bench_driver'):
+        super().__init__(name)
         self.ns = namespace
         self.received = {}
 
     def run_stream(self, in_type, in_topic, out_type, out_topic, values, expected,
-                   make_message, read_reply, rate, extra=None):
-        """Publish ``values`` at ``rate``; return ((p50, p99) [ms], messages lost)."""
+                   make_message, read_reply, rate, extra=None, raw=False):
+        """Publish ``values`` at ``rate``; return ((p50, p99) [ms], messages lost).
+
+        With ``raw``, the latencies themselves [s] in place of (p50, p99).
+        """
         publisher = self.create_publisher(in_type, f'{self.ns}/{in_topic}', OUTPUT_QOS)
         arrivals = {}
         lookup = {value: index for index, value in enumerate(expected)}
@@ -119,7 +124,7 @@ class Driver(Node):
         self.destroy_subscription(subscription)
         self.destroy_publisher(publisher)
         latencies = [arrivals[i] - sent[i] for i in arrivals]
-        return percentiles(latencies), len(values) - len(arrivals)
+        return (latencies if raw else percentiles(latencies)), len(values) - len(arrivals)
 
     def service_round_trips(self, count):
         """Call inverse_pressure ``count`` times; return (p50, p99) [ms]."""
@@ -187,7 +192,7 @@ def main():
         finally:
             driver.destroy_node()
             stop(process)
-    joint = joint_stream(count, args.rate)
+    joint, turns = joint_against_feed_forward(count, args.rate)
     rclpy.try_shutdown()
 
     print(f'{count} messages at {args.rate:g} Hz per stream; latency p50 / p99 [ms], lost')
@@ -207,9 +212,11 @@ def main():
         (r50, r99), _ = results['relay'][index]
         print(f'muscle_node / relay, {name}: p50 x{m50 / r50:.2f}, p99 x{m99 / r99:.2f} '
               '(target <= 1.3)')
-    (m50, m99), _ = results['muscle_node'][1]
-    print(f'joint_node target / muscle_node feed-forward: p50 x{j50 / m50:.2f}, '
-          f'p99 x{j99 / m99:.2f} (target <= 1.2)')
+    (m50, m99), m_lost = turns
+    print(f'{"muscle_node":>12}  force_target->pressure_command, in turns with the joint '
+          f'node  {m50:6.3f} / {m99:6.3f}  lost {m_lost:5d}')
+    print(f'joint_node target / muscle_node feed-forward, in {ROUNDS} turns each: '
+          f'p50 x{j50 / m50:.2f}, p99 x{j99 / m99:.2f} (target <= 1.2)')
     rows = []
     for index, name in ((0, 'pressure -> force'), (1, 'force_target -> pressure_command')):
         (m50, m99), m_lost = results['muscle_node'][index]
@@ -218,41 +225,78 @@ def main():
                      f'{m50:.3f} / {m99:.3f} ms, lost {m_lost}',
                      f'bare relay {r50:.3f} / {r99:.3f} ms, lost {r_lost}',
                      f'{m50 / r50:.2f}x / {m99 / r99:.2f}x', '<= 1.3x'))
-    (m50, m99), _ = results['muscle_node'][1]
-    rows.append(('joint_node target -> flexor command, p50 / p99',
+    (m50, m99), m_lost = turns
+    rows.append((f'joint_node target -> flexor command, {count} messages at {args.rate:g} '
+                 f'Hz in {ROUNDS} turns with the muscle node\'s feed-forward, p50 / p99',
                  f'{j50:.3f} / {j99:.3f} ms, lost {j_lost}',
-                 f'muscle_node feed-forward {m50:.3f} / {m99:.3f} ms',
+                 f'muscle_node feed-forward, its turns: {m50:.3f} / {m99:.3f} ms, '
+                 f'lost {m_lost}',
                  f'{j50 / m50:.2f}x / {j99 / m99:.2f}x', '<= 1.2x'))
     report.record('bench_node', rows)
 
 
-def joint_stream(count, rate):
-    """The joint node's target -> flexor command stream: ((p50, p99) [ms], lost)."""
-    joint = load_joint()
-    # distinct torques at a stiffness both muscles give with room to spare at 0.1 rad
+def joint_against_feed_forward(count, rate, rounds=ROUNDS):
+    """The joint node's target -> flexor command beside the muscle node's feed-forward.
+
+    Both nodes run at once and take turns, ``rounds`` turns of ``count / rounds``
+    messages each, so that a drift of this shared machine falls on both alike (one
+    stream after the other, the ratio wandered by a fifth between runs). Returns
+    ``(joint, muscle)``, each ``((p50, p99) [ms], lost)`` over all its turns.
+    """
+    joint, muscle = load_joint(), load_parameters()
+    # distinct torques at a stiffness both muscles give with room to spare at 0.1 rad,
+    # and distinct force targets (the feed-forward stream's) in each turn
     torques = [1.0 + 4.0 * k / count for k in range(count)]
-    commands = [joint_inverse(joint, ANGLE, t, 40.0).flexor_pressure + AMBIENT
-                for t in torques]
-    namespace = '/bench_joint'
-    process = start([str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / 'joint_node')],
-                    namespace, *NODE_ARGUMENTS)
-    driver = Driver(namespace)
+    targets = [100.0 + 1400.0 * k / count for k in range(count)]
+    flexor_commands = [joint_inverse(joint, ANGLE, t, 40.0).flexor_pressure + AMBIENT
+                       for t in torques]
+    commands = [solve_pressure(muscle, t, LENGTH).pressure + AMBIENT for t in targets]
+    processes = {
+        name: start([str(Path(sys.prefix) / 'lib' / 'sfm_muscle' / name)],
+                    f'/bench_turns_{name}', *NODE_ARGUMENTS)
+        for name in ('joint_node', 'muscle_node')}
+    drivers = {name: Driver(f'/bench_turns_{name}', f'bench_driver_{name}')
+               for name in processes}
+    latencies = {name: [] for name in processes}
+    lost = dict.fromkeys(processes, 0)
     try:
-        angle_pub = driver.create_publisher(JointState, f'{namespace}/joint_states',
-                                            OUTPUT_QOS)
+        angle_pub = drivers['joint_node'].create_publisher(
+            JointState, '/bench_turns_joint_node/joint_states', OUTPUT_QOS)
+
+        length_pub = drivers['muscle_node'].create_publisher(
+            Float64, '/bench_turns_muscle_node/length', OUTPUT_QOS)
 
         def send_angle():
             for _ in range(20):
                 angle_pub.publish(JointState(name=['joint'], position=[ANGLE]))
-                rclpy.spin_once(driver, timeout_sec=0.01)
+                rclpy.spin_once(drivers['joint_node'], timeout_sec=0.01)
 
-        return driver.run_stream(
-            JointTarget, 'target', FluidPressure, 'flexor/pressure_command', torques,
-            commands, lambda t: JointTarget(torque=t, stiffness=40.0),
-            lambda m: m.fluid_pressure, rate, extra=send_angle)
+        def send_length():
+            for _ in range(20):
+                length_pub.publish(Float64(data=LENGTH))
+                rclpy.spin_once(drivers['muscle_node'], timeout_sec=0.01)
+        size = count // rounds
+        for turn in range(rounds):
+            part = slice(turn * size, (turn + 1) * size)
+            times, missing = drivers['joint_node'].run_stream(
+                JointTarget, 'target', FluidPressure, 'flexor/pressure_command',
+                torques[part], flexor_commands[part],
+                lambda t: JointTarget(torque=t, stiffness=40.0),
+                lambda m: m.fluid_pressure, rate, extra=send_angle, raw=True)
+            latencies['joint_node'] += times
+            lost['joint_node'] += missing
+            times, missing = drivers['muscle_node'].run_stream(
+                Float64, 'force_target', FluidPressure, 'pressure_command',
+                targets[part], commands[part], lambda t: Float64(data=t),
+                lambda m: m.fluid_pressure, rate, extra=send_length, raw=True)
+            latencies['muscle_node'] += times
+            lost['muscle_node'] += missing
     finally:
-        driver.destroy_node()
-        stop(process)
+        for name, driver in drivers.items():
+            driver.destroy_node()
+            stop(processes[name])
+    return tuple((percentiles(latencies[name]), lost[name])
+                 for name in ('joint_node', 'muscle_node'))
 
 
 if __name__ == '__main__':
