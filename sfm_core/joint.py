@@ -723,25 +723,29 @@ def _newton(joint, angle, torque, target):
     within the pressure bound: the sampled search decides then.
     """
     r = joint.pulley_radius
-    l1, l2 = joint.lengths(angle)
-    point = wall_angle_newton(joint.flexor.constants, l1, joint.extensor.constants, l2,
-                              torque / r, target / (r * r))
+    lengths = joint.lengths(angle)
+    point = wall_angle_newton(joint.flexor.constants, lengths[0], joint.extensor.constants,
+                              lengths[1], torque / r, target / (r * r))
     if point is None:
         return None
-    return _newton_state(joint, angle, (point.flexor_angle, point.extensor_angle),
-                         (point.flexor_point, point.extensor_point),
-                         (point.flexor_stiffness, point.extensor_stiffness))
+    return _newton_state(joint, angle, lengths, point)
 
 
-def _newton_state(joint, angle, x, points, k):
-    """The converged Newton point as a JointState, or None where it is not the answer."""
+def _newton_state(joint, angle, lengths, point):
+    """The converged :class:`~sfm_core.joint_kernel.NewtonPoint` as a JointState.
+
+    At the muscles' ``lengths`` [m] at ``angle``; None where it is not the answer.
+    """
     muscles = (joint.flexor, joint.extensor)
+    points = (point.flexor_point, point.extensor_point)
     for params, q in zip(muscles, points):
         if not (q.force > 0.0 and q.pressure_slope > 0.0
                 and params.constants.inflation_pressure < q.pressure <= joint.max_pressure):
             return None
     pulls = []
-    for params, length, phi, k_i in zip(muscles, joint.lengths(angle), x, k):
+    for params, length, phi, k_i in zip(muscles, lengths,
+                                        (point.flexor_angle, point.extensor_angle),
+                                        (point.flexor_stiffness, point.extensor_stiffness)):
         record = equilibrium_at(params, length, phi)
         if not record.status.pulls:
             return None
