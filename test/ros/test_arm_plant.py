@@ -95,7 +95,10 @@ class Rig:
         return {name: value - AMBIENT for name, value in zip(command.name, command.value)}
 
     def settle_at(self, expected, what):
-        """Wait until every joint of ``expected`` is there within 1e-6 rad, at rest."""
+        """Wait until every joint of ``expected`` is there within 1e-6 rad, at rest.
+
+        Returns the stamp of the joint_states message that showed it.
+        """
         def there():
             if not self.joints:
                 return False
@@ -103,6 +106,23 @@ class Rig:
             return all(abs(positions[name] - angle) < 1e-6 and abs(velocities[name]) < 1e-4
                        for name, angle in expected.items())
         self.probe.wait_for(there, what, timeout=SETTLE_TIMEOUT)
+        return self.joints[-1].header.stamp
+
+    def gauges_at(self, stamp):
+        """The gauges [Pa] of the first pressures message stamped at or after ``stamp``.
+
+        The arm plant publishes both streams every tick, best effort, and the probe takes
+        one message at a time: the latest pressures it holds when the joints show a state
+        can be older than that state. In one clean-clone run on a loaded machine it was
+        1.2 kPa short of its set-point, from the chambers' filling, when the joints had
+        settled at the equilibrium of the set-points.
+        """
+        def key(time):
+            return (time.sec, time.nanosec)
+        self.probe.wait_for(lambda: key(self.pressures[-1].header.stamp) >= key(stamp),
+                            'a pressures message as new as the joint_states')
+        message = next(m for m in self.pressures if key(m.header.stamp) >= key(stamp))
+        return {name: value - AMBIENT for name, value in zip(message.name, message.value)}
 
 
 def test_a_joint_target_moves_every_joint_to_the_cores_equilibrium(arm, probe, group):
@@ -124,8 +144,8 @@ def test_a_joint_target_moves_every_joint_to_the_cores_equilibrium(arm, probe, g
         # each joint moves: its torque at 0 turns it until the pair balances
         assert abs(expected[member.name]) > 0.02
         assert math.copysign(1.0, expected[member.name]) == math.copysign(1.0, torque)
-    rig.settle_at(expected, f'every joint at its equilibrium {expected}')
-    gauges = rig.gauges()
+    settled = rig.settle_at(expected, f'every joint at its equilibrium {expected}')
+    gauges = rig.gauges_at(settled)
     for name, pressure in sent.items():     # the regulators at their set-points, nearly
         assert gauges[name] == pytest.approx(pressure, abs=1.0)
 
