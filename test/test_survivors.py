@@ -509,6 +509,79 @@ def test_the_fixed_stepper_counts_its_steps_again_at_its_state_every_recheck(mus
         assert bound == pytest.approx(here, rel=1e-12) and abs(bound / before - 1) > 0.1
 
 
+def _laminar_flow_valve_plant(muscle):
+    """A flow valve 10x the default's, its chamber within the laminar band of 3 bar."""
+    plant = Plant(FlowValve(conductance(4e-8, 0.3, 0.5), 3e5), Isometric(0.095), muscle)
+    return plant, plant.state([3e5 * (1 - 1e-4)])
+
+
+def test_a_new_held_command_that_stiffens_the_chamber_is_counted_at_once(muscle):
+    # u = 0.05 -> 1 at a chamber 30 Pa under its supply: the stable step falls from
+    # 11 ms to 0.57 ms. Counted at the last interval's end, at u = 0.05, the stepper took
+    # 1 ms steps beyond it for the next 14 intervals, silently, 4.6 Pa from the run at
+    # 16 steps an interval in the first
+    plant, state = _laminar_flow_valve_plant(muscle)
+    stepper, reference, fine, time = FixedStepper(plant, 1e-3), state, \
+        FixedStepper(plant, 1e-3, steps=16), 0.0
+    for index in range(12):
+        command = (0.05,) if index < 5 else (1.0,)
+        limit = plant.step_limit(state, command)
+        state, _ = stepper.advance(state, command, time)
+        reference, _ = fine.advance(reference, command, time)
+        time += 1e-3
+        assert stepper.bound <= STABILITY_MARGIN * limit, (index, stepper.bound, limit)
+        assert abs(state[0] - reference[0]) < 0.2, (index, state[0] - reference[0])
+    assert stepper.steps == 2
+
+
+def test_a_state_not_the_last_intervals_end_is_counted_at_itself(muscle):
+    # 0.5 kg filling towards 3 bar: the step its ringing allows grows from 0.64 ms to
+    # 0.96 ms within one branch; handed its state at 1.28 bar again (a caller's own),
+    # the stepper counts there, not at the last interval's end
+    plant = Plant(Regulator(VALVE, 0.005), HangingMass(0.5, damping=20.0), muscle)
+    stepper, state, states = FixedStepper(plant, 1e-2), plant.at_rest([1e5]), []
+    for index in range(25):
+        state, _ = stepper.advance(state, (3e5,), 1e-2 * index)
+        states.append(state)
+    earlier = states[5]
+    assert plant.branches(state, plant.rates(state, (3e5,))) == \
+        plant.branches(earlier, plant.rates(earlier, (3e5,)))
+    limit, accurate = plant.step_limits(earlier, (3e5,))
+    here = min(1e-2, STABILITY_MARGIN * limit, max(accurate, ACCURATE_FLOOR))
+    assert stepper.bound > 1.3 * here
+    stepper.advance(earlier, (3e5,), 0.25)
+    assert stepper.bound == pytest.approx(here, rel=1e-12)
+
+
+def test_a_profiles_break_on_an_intervals_edge_is_counted_where_it_stiffens(muscle):
+    # the same jump as a step profile at 5 ms, on the edge of the 6th interval at 1 kHz
+    plant, state = _laminar_flow_valve_plant(muscle)
+    profile = step_profile(0.05, 1.0, at=5e-3)
+    stepped = simulate(plant, profile, 0.012, state, method='fixed')
+    fine = simulate(plant, profile, 0.012, state, method='fixed', step=1e-3 / 16)
+    assert stepped.ended is Status.OK, stepped.message
+    assert np.max(np.abs(stepped.pressure[:, 0] - fine.pressure[:, 0])) < 0.2
+
+
+@pytest.mark.parametrize('valve', ['regulator', 'spool', 'flow'])
+def test_only_a_flow_valve_without_a_spool_steps_stiffer_at_other_commands(muscle, valve):
+    # the property the stepper's recount on a new command rests on: at one state, the
+    # step limits at three commands are the same where the commands enter only a lag
+    build = {'regulator': lambda: Regulator(conductance(4e-8, 0.3, 0.5), 0.02, 3e5),
+             'spool': lambda: FlowValve(conductance(4e-8, 0.3, 0.5), 3e5, 0.003),
+             'flow': lambda: FlowValve(conductance(4e-8, 0.3, 0.5), 3e5)}[valve]
+    plant = Plant(build(), Isometric(0.095), muscle)
+    state = plant.state([3e5 * (1 - 1e-4)])
+    commands = [(2.9e5,), (2.99e5,), (3e5,)] if valve == 'regulator' else \
+        [(0.05,), (0.3,), (1.0,)]
+    limits = [plant.step_limits(state, command) for command in commands]
+    assert plant.stiffness_follows_commands is (valve == 'flow')
+    if valve == 'flow':
+        assert limits[0][0] > 10 * limits[2][0]
+    else:
+        assert limits[1:] == limits[:1] * 2
+
+
 def test_the_fixed_steppers_step_is_never_longer_than_its_interval(muscle):
     # an isometric chamber whose stable step (4.6 ms) is beyond the 1 ms interval
     plant = Plant(Regulator(VALVE, 0.02), Isometric(0.095), muscle)

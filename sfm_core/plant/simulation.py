@@ -85,7 +85,9 @@ class FixedStepper:
     ``ACCURATE_FLOOR``) and of at most ``MAX_STEP``, counted again every
     ``RECHECK_INTERVALS`` intervals, every ``RECHECK_STEPS`` steps within an interval of
     more (a low output rate: a vent to 0 Pa stiffens the chamber tenfold in 0.1 s), at
-    every break of the command profile and at every seam of the rates.
+    every break of the command profile (a new held command is one, where the plant's
+    stiffness follows its commands: :attr:`Plant.stiffness_follows_commands`) and at
+    every seam of the rates.
 
     A seam is where a chamber changes its branch (:meth:`Plant.branches`: the fibres
     that tighten or go slack, p crossing p*, the slack bridge's ends, the straight
@@ -159,7 +161,8 @@ class FixedStepper:
             start = plant._rates(values, commands, self.angles)
             branches = plant.branches(values, start)
         if self.fixed is None and (branches != self._branches
-                                   or self._since >= RECHECK_INTERVALS):
+                                   or self._since >= RECHECK_INTERVALS
+                                   or self._new_start(values, command, commands, time)):
             self._count(values, start, branches)
         self._since += 1
         end, rates, reached = self._interval(values, start, branches, command, time)
@@ -176,6 +179,27 @@ class FixedStepper:
             self._count(end, rates, reached, limits)
         self._end = (end, rates.commands, rates, reached)
         return np.array(end), start
+
+    def _new_start(self, values: list, command, commands: tuple, time: float) -> bool:
+        """Whether the interval at ``time`` starts where the last count may not hold.
+
+        A state not the last interval's end (the count is of another state), or new
+        commands that may stiffen it: new held ones (the node's next command) or a
+        profile's break on the interval's edge, on a plant whose step limits follow its
+        commands (:attr:`Plant.stiffness_follows_commands`).
+        """
+        if self._end is None:
+            return False                  # (the first interval is counted anyway)
+        if self._end[0] != values:
+            return True
+        if self._end[1] == commands or not self.plant.stiffness_follows_commands:
+            return False
+        if not callable(command):
+            return True
+        breaks = getattr(command, 'breaks', ())
+        tolerance = 1e-9 * self.interval
+        index = bisect.bisect_left(breaks, time - tolerance)
+        return index < len(breaks) and breaks[index] <= time + tolerance
 
     def _count(self, values: list, rates: Rates, branches: list,
                limits: tuple | None = None):

@@ -423,6 +423,19 @@ class Plant:
         return self._spec.spooled
 
     @property
+    def stiffness_follows_commands(self) -> bool:
+        """Whether the step limits at a state depend on the commands held there.
+
+        A flow valve without a spool opens to |u| C as it is told: its command scales
+        the slope of the flow the chamber fills through, and with it the chamber's
+        stiffness (at a chamber within the laminar band of its supply, u = 1 steps 20
+        times stiffer than u = 0.05). A regulator's set-point and a spool's command
+        enter only their own lag's rate, linearly: the Jacobian is the same for every
+        command.
+        """
+        return not (self.regulated or self.spooled)
+
+    @property
     def tracks_air(self) -> bool:
         """Whether the chambers' air masses are states (the flow's exponents given)."""
         return self._spec.tracks_air
