@@ -27,7 +27,7 @@ from sfm_core.plant import GRAVITY, FlowValve, HangingMass, Isometric, JointLoad
 from sfm_core.plant import simulation
 from sfm_core.plant.settings import load_plant, plant_from_settings
 from sfm_core.plant.simulation import ACCURATE_FLOOR, STABILITY_MARGIN, FixedStepper, simulate, \
-    step_profile, table_profile
+    sine_profile, step_profile, table_profile
 from sfm_core.plant.valves import conductance, flow_valve_command, flow_valve_mass_flow
 
 VALVE = conductance(4e-9, 0.3, 0.5)
@@ -630,6 +630,27 @@ def test_an_interval_past_its_most_seams_is_stepped_through_and_the_run_goes_on(
     # (1.5e-5 m and 24 Pa seen: a bounce's second seam stepped through, not located)
     assert np.max(np.abs(capped.length - located.length)) < 5e-5
     assert np.min(capped.length[100:]) == pytest.approx(0.098, abs=5e-5)
+
+
+def test_an_interval_past_its_most_seams_follows_the_profile_as_it_moves(muscle, monkeypatch):
+    # at no seam allowed, each interval is the rest stepped through at once: plain
+    # Runge-Kutta steps at the stepper's count, the profile read at each stage (a 50 Hz
+    # sine of 1 bar moves its set-point by up to 0.31 bar within the 1 ms interval), not
+    # held at its value at the interval's start
+    plant = Plant(Regulator(VALVE, 0.002), HangingMass(0.5, damping=20.0), muscle)
+    profile = sine_profile(2e5, 1e5, 50.0)
+    monkeypatch.setattr(simulation, 'MAX_SEAMS', 0)
+    stepper, state = FixedStepper(plant, 1e-3), plant.at_rest([2e5])
+    for index in range(10):
+        time = 1e-3 * index
+        stepped, _ = stepper.advance(state, profile, time)
+        steps, step = stepper.steps, 1e-3 / stepper.steps
+        followed, _ = plant.advance(state, profile, time, step, steps=steps)
+        held, _ = plant.advance(state, plant.held(profile(time)), time, step, steps=steps)
+        assert np.allclose(stepped, followed, rtol=1e-9, atol=1e-9), index
+        # (held, the regulator's output ends 0.7-6.6 kPa off, the chamber 0.7-67 Pa)
+        assert np.max(np.abs(held - followed)) > 100.0
+        state = stepped
 
 
 @pytest.mark.parametrize('opening', [0.3, -0.3])
