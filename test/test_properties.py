@@ -18,9 +18,12 @@ from sfm_core import MuscleParameters, Status, load_parameters, solve_force, sol
 from sfm_core.cli.units import UNITS, argument_type, parse_quantity
 from sfm_core.group import MuscleGroup, group_forward, group_inverse, group_pulls
 from sfm_core.parameter_file import PLANT_NODE_SETTINGS
-from sfm_core.plant import FlowValve, HangingMass, Isometric, JointLoad, Regulator
+from sfm_core.plant import FlowValve, HangingMass, Isometric, JointLoad, LeftModel, Plant, \
+    Regulator
 from sfm_core.plant.settings import initial_state, plant_from_settings
-from sfm_core.plant.simulation import ramp_profile, sine_profile, step_profile, table_profile
+from sfm_core.plant.simulation import ACCURATE_FLOOR, MAX_STEP, STABILITY_MARGIN, FixedStepper, \
+    ramp_profile, sine_profile, step_profile, table_profile
+from sfm_core.plant.valves import conductance
 
 from test_fuzz import draw_muscle
 from test_slips import DEFINED
@@ -280,6 +283,62 @@ def test_the_muscle_file_is_the_plants_muscle(tmp_path, prototype):
         f'    {k}: {v!r}\n' for k, v in other.as_dict().items()))
     assert plant_from_settings({'muscle_file': str(path)}).muscle == other
     assert plant_from_settings({}).muscle == load_parameters()
+
+
+# -- the fixed stepper: counted at every new command that can stiffen the plant ----------
+
+def _plant(valve, log_conductance, supply):
+    flow = conductance(10.0 ** log_conductance, 0.3, 0.5)
+    built = {'regulator': lambda: Regulator(flow, 0.02, supply),
+             'spool': lambda: FlowValve(flow, supply, 0.003),
+             'flow': lambda: FlowValve(flow, supply)}[valve]()
+    return Plant(built, Isometric(0.095), load_parameters())
+
+
+@LAW
+@given(log_conductance=st.floats(-9.0, -6.5), supply=st.floats(1e5, 4e5),
+       below=st.floats(0.3, 5.0), first=st.floats(0.02, 1.0), second=st.floats(0.02, 1.0))
+def test_a_flow_valves_new_command_is_counted_at_itself(log_conductance, supply, below,
+                                                        first, second):
+    # a chamber 10^-below of its supply under it (its laminar band from 3 on), one
+    # opening, then another: the interval at the new one is counted there, at its state
+    assume(first != second)             # (the same one keeps the count: no new command)
+    plant = _plant('flow', log_conductance, supply)
+    stepper = FixedStepper(plant, 1e-3)
+    state = plant.state([supply * (1.0 - 10.0 ** -below)])
+    try:
+        state, _ = stepper.advance(state, (first,), 0.0)
+        limit, accurate = plant.step_limits(state, (second,))
+        stepper.advance(state, (second,), 1e-3)
+    except LeftModel:                   # (TooStiff among them: said, not stepped)
+        assume(False)
+    assume(stepper.seams == 0)          # (a seam counts again within the interval)
+    assert stepper.bound == min(1e-3, MAX_STEP, STABILITY_MARGIN * limit,
+                                max(accurate, ACCURATE_FLOOR))
+
+
+@LAW
+@given(valve=st.sampled_from(['regulator', 'spool']), log_conductance=st.floats(-9.0, -6.5),
+       supply=st.floats(1e5, 4e5), below=st.floats(0.3, 5.0),
+       output=st.floats(0.0, 1.0), first=st.floats(0.0, 1.0), second=st.floats(0.0, 1.0))
+def test_a_regulators_or_spools_step_limits_are_the_same_at_any_command(
+        valve, log_conductance, supply, below, output, first, second):
+    # what the stepper's keeping its count at their new commands rests on: the command
+    # enters only a lag's rate, linearly (a set-point as a share of the supply, an
+    # opening; the lag's own state anywhere in its range)
+    plant = _plant(valve, log_conductance, supply)
+    scale = supply if valve == 'regulator' else 1.0
+    pressure = supply * (1.0 - 10.0 ** -below)
+    state = (plant.state([pressure], openings=[output]) if valve == 'spool'
+             else plant.state([pressure]))
+    if valve == 'regulator':
+        state[plant.chambers] = output * supply    # (its output pressure, a state)
+    assert not plant.stiffness_follows_commands
+    try:
+        limits = [plant.step_limits(state, (share * scale,)) for share in (first, second)]
+    except LeftModel:
+        assume(False)
+    assert limits[1] == pytest.approx(limits[0], rel=1e-9)
 
 
 # -- a group's solves: the single muscle's, for any part of a message ----------------------
