@@ -199,7 +199,11 @@ class FixedStepper:
         breaks = getattr(command, 'breaks', ())
         tolerance = 1e-9 * self.interval
         index = bisect.bisect_left(breaks, time - tolerance)
-        return index < len(breaks) and breaks[index] <= time + tolerance
+        if not (index < len(breaks) and breaks[index] <= time + tolerance):
+            return False
+        # a jump there; a kink (a table's row, a ramp's end) leaves the openings (u in
+        # [-1, 1]) where they were, to rounding, and the stiffness with them
+        return any(abs(new - old) > 1e-9 for new, old in zip(commands, self._end[1]))
 
     def _count(self, values: list, rates: Rates, branches: list,
                limits: tuple | None = None):
