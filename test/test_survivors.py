@@ -27,7 +27,7 @@ from sfm_core.plant import GRAVITY, FlowValve, HangingMass, Isometric, JointLoad
 from sfm_core.plant import simulation
 from sfm_core.plant.settings import load_plant, plant_from_settings
 from sfm_core.plant.simulation import ACCURATE_FLOOR, STABILITY_MARGIN, FixedStepper, simulate, \
-    sine_profile, step_profile, table_profile
+    ramp_profile, sine_profile, step_profile, table_profile
 from sfm_core.plant.valves import conductance, flow_valve_command, flow_valve_mass_flow
 
 VALVE = conductance(4e-9, 0.3, 0.5)
@@ -553,12 +553,25 @@ def test_a_state_not_the_last_intervals_end_is_counted_at_itself(muscle):
     assert stepper.bound == pytest.approx(here, rel=1e-12)
 
 
-def test_a_profiles_break_on_an_intervals_edge_is_counted_where_it_stiffens(muscle):
-    # the same jump as a step profile at 5 ms, on the edge of the 6th interval at 1 kHz
+#: u 0.05 -> 1 as a profile on the 6th interval's edge at 1 kHz, and nearly so: each was
+#: stepped on the count of u = 0.05 beyond the stable step at 1 (4.57, 1.87, 1.24, 0.39
+#: and 4.57 Pa off the fine run; 0.02-0.12 Pa counted where the openings move)
+MOVING_OPENINGS = {
+    'a step on the edge': step_profile(0.05, 1.0, at=5e-3),
+    'a step 1 ulp after an edge': step_profile(0.05, 1.0, at=9 * 0.001),
+    'a ramp between edges': ramp_profile(0.05, 1.0, 0.005, 0.006),
+    'a table of rows on edges': table_profile([0.0, 0.005, 0.006, 0.007, 0.008, 0.05],
+                                              [0.05, 0.05, 0.4, 0.7, 1.0, 1.0]),
+    'a function that jumps': lambda t: 1.0 if t >= 0.005 else 0.05,
+}
+
+
+@pytest.mark.parametrize('name', list(MOVING_OPENINGS))
+def test_openings_that_move_in_a_profile_are_counted_where_they_stiffen(muscle, name):
     plant, state = _laminar_flow_valve_plant(muscle)
-    profile = step_profile(0.05, 1.0, at=5e-3)
-    stepped = simulate(plant, profile, 0.012, state, method='fixed')
-    fine = simulate(plant, profile, 0.012, state, method='fixed', step=1e-3 / 16)
+    profile = MOVING_OPENINGS[name]
+    stepped = simulate(plant, profile, 0.02, state, method='fixed')
+    fine = simulate(plant, profile, 0.02, state, method='fixed', step=1e-3 / 16)
     assert stepped.ended is Status.OK, stepped.message
     assert np.max(np.abs(stepped.pressure[:, 0] - fine.pressure[:, 0])) < 0.2
 

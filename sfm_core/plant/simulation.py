@@ -85,9 +85,11 @@ class FixedStepper:
     ``ACCURATE_FLOOR``) and of at most ``MAX_STEP``, counted again every
     ``RECHECK_INTERVALS`` intervals, every ``RECHECK_STEPS`` steps within an interval of
     more (a low output rate: a vent to 0 Pa stiffens the chamber tenfold in 0.1 s), at
-    every break of the command profile (a new held command is one, where the plant's
-    stiffness follows its commands: :attr:`Plant.stiffness_follows_commands`) and at
-    every seam of the rates.
+    every break of the command profile and at every seam of the rates. Where the
+    plant's stiffness follows its commands (:attr:`Plant.stiffness_follows_commands`: a
+    flow valve's openings), an interval whose openings moved from those of the last
+    count (a new held command, a step, a ramp, a function) is counted at its start and
+    checked at its end as at a recheck.
 
     A seam is where a chamber changes its branch (:meth:`Plant.branches`: the fibres
     that tighten or go slack, p crossing p*, the slack bridge's ends, the straight
@@ -135,6 +137,7 @@ class FixedStepper:
         self._run = 0                 # steps within this interval since the last count
         self._most_seams = MAX_SEAMS * max(1, math.ceil(self.interval / MAX_STEP - 1e-9))
         self._end = None              # the last interval's end: (state, commands, Rates)
+        self._counted: tuple = ()     # the commands the last count was made at
         #: each chamber's last wall angle, from which its next solve starts
         self.angles = [math.nan] * plant.chambers
 
@@ -154,19 +157,27 @@ class FixedStepper:
         """
         plant = self.plant
         values = y.tolist() if isinstance(y, np.ndarray) else [float(v) for v in y]
-        commands = plant.held(command(time) if callable(command) else command)
+        commands = plant.held(command(self._past_edge(command, time)) if callable(command)
+                              else command)
         if self._end is not None and self._end[0] == values and self._end[1] == commands:
             start, branches = self._end[2], self._end[3]     # where the last one ended
         else:
             start = plant._rates(values, commands, self.angles)
             branches = plant.branches(values, start)
+        # a flow valve's stiffness follows its openings (Plant.stiffness_follows_commands):
+        # where they moved from those of the last count (the node's next command, a
+        # step, a ramp, a function), the count is made again at the start and checked
+        # at the end
+        follows = self.fixed is None and plant.stiffness_follows_commands
         if self.fixed is None and (branches != self._branches
                                    or self._since >= RECHECK_INTERVALS
-                                   or self._new_start(values, command, commands, time)):
+                                   or (self._end is not None and self._end[0] != values)
+                                   or (follows and self._moved(commands))):
             self._count(values, start, branches)
         self._since += 1
         end, rates, reached = self._interval(values, start, branches, command, time)
-        if self.fixed is None and self._since >= RECHECK_INTERVALS:
+        if self.fixed is None and (self._since >= RECHECK_INTERVALS
+                                   or (follows and self._moved(rates.commands))):
             limits = plant.step_limits(np.array(end), rates.commands)
             if self.bound > limits[0]:
                 # the state grew stiffer within the stretch since the last count: this
@@ -180,30 +191,19 @@ class FixedStepper:
         self._end = (end, rates.commands, rates, reached)
         return np.array(end), start
 
-    def _new_start(self, values: list, command, commands: tuple, time: float) -> bool:
-        """Whether the interval at ``time`` starts where the last count may not hold.
+    def _past_edge(self, command, time: float) -> float:
+        """``time`` [s], or a profile's break just after it, within the edge's tolerance.
 
-        A state not the last interval's end (the count is of another state), or new
-        commands that may stiffen it: new held ones (the node's next command) or a
-        profile's break on the interval's edge, on a plant whose step limits follow its
-        commands (:attr:`Plant.stiffness_follows_commands`).
+        :meth:`_pieces` takes such a break as on the interval's edge: the interval
+        starts on the command from it (a step at ``9 * 0.001`` s is one at 9 ms).
         """
-        if self._end is None:
-            return False                  # (the first interval is counted anyway)
-        if self._end[0] != values:
-            return True
-        if self._end[1] == commands or not self.plant.stiffness_follows_commands:
-            return False
-        if not callable(command):
-            return True
         breaks = getattr(command, 'breaks', ())
-        tolerance = 1e-9 * self.interval
-        index = bisect.bisect_left(breaks, time - tolerance)
-        if not (index < len(breaks) and breaks[index] <= time + tolerance):
-            return False
-        # a jump there; a kink (a table's row, a ramp's end) leaves the openings (u in
-        # [-1, 1]) where they were, to rounding, and the stiffness with them
-        return any(abs(new - old) > 1e-9 for new, old in zip(commands, self._end[1]))
+        index = bisect.bisect_right(breaks, time + 1e-9 * self.interval)
+        return breaks[index - 1] if index and breaks[index - 1] > time else time
+
+    def _moved(self, commands: tuple) -> bool:
+        """Whether ``commands`` (openings, u in [-1, 1]) are not the last count's."""
+        return any(abs(new - old) > 1e-9 for new, old in zip(commands, self._counted))
 
     def _count(self, values: list, rates: Rates, branches: list,
                limits: tuple | None = None):
@@ -218,6 +218,7 @@ class FixedStepper:
         self.steps = max(1, math.ceil(self.interval / bound))
         self.bound = bound
         self._branches, self._since, self._run = branches, 0, 0
+        self._counted = rates.commands
 
     def _pieces(self, command, time: float) -> list:
         """The interval's pieces between the profile's breaks: ``(end, left limit)`` [s]."""
