@@ -570,3 +570,8 @@ def test_held_takes_every_form_of_commands_alike_and_refuses_a_wrong_count():
     for bad in ([math.nan, 1e5], (1e5, math.inf)):
         with pytest.raises(ValueError, match='expected a finite number'):
             plant.held(bad)
+    for bad in (None, 'open', [None, 1e5], ['1 bar', 1e5]):
+        with pytest.raises(ValueError) as error:
+            plant.held(bad)
+        assert str(error.value) == (f'commands = {bad!r}: expected numbers, one per chamber '
+                                    'or one for all')

@@ -593,7 +593,11 @@ class Plant:
                 # a list is a third of this method's time
                 values = tuple(commands)
             else:
-                values = tuple(float(v) for v in np.ravel(commands))
+                try:
+                    values = tuple(float(v) for v in np.ravel(commands))
+                except (TypeError, ValueError) as error:     # None, 'open', [[1], 2]
+                    raise ValueError(f'commands = {commands!r}: expected numbers, one per '
+                                     'chamber or one for all') from error
             if len(values) == 1:
                 values *= chambers
             elif len(values) != chambers:
