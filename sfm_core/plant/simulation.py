@@ -180,8 +180,8 @@ class FixedStepper:
                                    or (follows and self._moved(rates.commands))):
             limits = plant.step_limits(np.array(end), rates.commands)
             if self.bound > limits[0]:
-                # the state grew stiffer within the stretch since the last count: this
-                # interval again, at the count of its end
+                # the state (or a flow valve's openings) grew stiffer within the stretch
+                # since the last count: this interval again, at the count of its end
                 self._count(end, rates, reached, limits)
                 end, rates, reached = self._interval(values, start, branches, command, time)
                 limits = plant.step_limits(np.array(end), rates.commands)
