@@ -138,6 +138,13 @@ class FixedStepper:
         self._most_seams = MAX_SEAMS * max(1, math.ceil(self.interval / MAX_STEP - 1e-9))
         self._end = None              # the last interval's end: (state, commands, Rates)
         self._counted: tuple = ()     # the commands the last count was made at
+        # a flow valve's stiffness follows its openings (Plant.stiffness_follows_commands):
+        # where they moved from those of the last count (the node's next command, a
+        # step, a ramp, a function), the count is made again at the start and checked
+        # at the end
+        self._follows = steps is None and plant.stiffness_follows_commands
+        #: a profile's break this close to an interval's edge [s] is on it
+        self._edge = 1e-9 * self.interval
         #: each chamber's last wall angle, from which its next solve starts
         self.angles = [math.nan] * plant.chambers
 
@@ -159,25 +166,21 @@ class FixedStepper:
         values = y.tolist() if isinstance(y, np.ndarray) else [float(v) for v in y]
         commands = plant.held(command(self._past_edge(command, time)) if callable(command)
                               else command)
-        if self._end is not None and self._end[0] == values and self._end[1] == commands:
+        resumed = self._end is not None and self._end[0] == values
+        if resumed and self._end[1] == commands:
             start, branches = self._end[2], self._end[3]     # where the last one ended
         else:
             start = plant._rates(values, commands, self.angles)
             branches = plant.branches(values, start)
-        # a flow valve's stiffness follows its openings (Plant.stiffness_follows_commands):
-        # where they moved from those of the last count (the node's next command, a
-        # step, a ramp, a function), the count is made again at the start and checked
-        # at the end
-        follows = self.fixed is None and plant.stiffness_follows_commands
         if self.fixed is None and (branches != self._branches
                                    or self._since >= RECHECK_INTERVALS
-                                   or (self._end is not None and self._end[0] != values)
-                                   or (follows and self._moved(commands))):
+                                   or (self._end is not None and not resumed)
+                                   or (self._follows and self._moved(commands))):
             self._count(values, start, branches)
         self._since += 1
         end, rates, reached = self._interval(values, start, branches, command, time)
         if self.fixed is None and (self._since >= RECHECK_INTERVALS
-                                   or (follows and self._moved(rates.commands))):
+                                   or (self._follows and self._moved(rates.commands))):
             limits = plant.step_limits(np.array(end), rates.commands)
             if self.bound > limits[0]:
                 # the state (or a flow valve's openings) grew stiffer within the stretch
@@ -198,7 +201,7 @@ class FixedStepper:
         starts on the command from it (a step at ``9 * 0.001`` s is one at 9 ms).
         """
         breaks = getattr(command, 'breaks', ())
-        index = bisect.bisect_right(breaks, time + 1e-9 * self.interval)
+        index = bisect.bisect_right(breaks, time + self._edge)
         return breaks[index - 1] if index and breaks[index - 1] > time else time
 
     def _moved(self, commands: tuple) -> bool:
@@ -226,7 +229,7 @@ class FixedStepper:
         breaks = getattr(command, 'breaks', ())
         if len(breaks) == 0:              # held commands (the node's): one piece
             return [(end, math.nextafter(end, -math.inf))]
-        tolerance = 1e-9 * self.interval
+        tolerance = self._edge
         # (sorted: a table's breaks may be thousands, one at each of its times)
         breaks = breaks[bisect.bisect_right(breaks, time + tolerance):
                         bisect.bisect_left(breaks, end + tolerance)]
