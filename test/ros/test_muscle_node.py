@@ -224,24 +224,42 @@ def test_diagnostics_report_ok_then_error(muscle_node, probe):
     inputs = Inputs(probe)
     diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
 
-    def latest_level(level):
+    def latest(level, cause):
         # the node's latest diagnostic: other nodes of the run may publish /diagnostics too
         def ours():
             return [s for a in diagnostics for s in a.status
                     if s.name == f'{NS}/muscle_node'][-1:]
-        return lambda: any(s.level == level for s in ours())
+        return lambda: any(s.level == level and cause in s.message for s in ours())
+
+    def held(gauge, length):
+        # the inputs sent again while the test waits: the diagnostic comes at 1 Hz and an
+        # input sent once is stale after input_timeout (1 s), which is a WARN of its own
+        def again():
+            inputs.length.publish(Float64(data=length))
+            inputs.pressure.publish(FluidPressure(fluid_pressure=AMBIENT + gauge))
+        return again
+
+    def served_at(gauge, length):
+        send = held(gauge, length)
+
+        def again():
+            targets.publish(Float64(data=150.0))
+            send()
+        return again
 
     targets = probe.connected(probe.create_publisher(Float64, f'{NS}/force_target',
                                                      RELIABLE), 'force_target')
     inputs.send(2e5, 0.095)
     # with a good target: the module's node WARNs for a target an earlier test refused
     # until one is served
-    probe.wait_for(latest_level(DiagnosticStatus.OK), 'an OK diagnostic',
-                   again=lambda: targets.publish(Float64(data=150.0)))
+    probe.wait_for(latest(DiagnosticStatus.OK, 'ok: valid equilibrium'), 'an OK diagnostic',
+                   again=served_at(2e5, 0.095))
     inputs.send(math.nan, 0.095)
-    probe.wait_for(latest_level(DiagnosticStatus.ERROR), 'an ERROR diagnostic')
+    probe.wait_for(latest(DiagnosticStatus.ERROR, 'invalid_input'),
+                   'an ERROR diagnostic for the NaN pressure', again=held(math.nan, 0.095))
     inputs.send(2e5, 0.07)        # strain above the limit
-    probe.wait_for(latest_level(DiagnosticStatus.WARN), 'a WARN diagnostic')
+    probe.wait_for(latest(DiagnosticStatus.WARN, 'strain_limit'),
+                   'a WARN diagnostic for the strain', again=held(2e5, 0.07))
 
 
 def test_namespace_places_the_node(probe, ros_context):
