@@ -1,11 +1,13 @@
 """The four nodes as managed nodes, driven by the real ``ros2 lifecycle`` command line.
 
 Each node is started with ``autostart:=false`` (unconfigured, for a supervisor) as its
-own process; ``ros2 lifecycle get/list/set`` takes it through configure, activate,
-deactivate, cleanup and shutdown. A parameter file the node cannot be built from fails
-configure, with the reason in its log and on /diagnostics, and the node stays
-unconfigured until a good one is loaded. The ros2 command line comes from the workplace's
-shared/ros2cli (test_ros2cli.py's fixture): without it the tests skip, saying why.
+own process; ``ros2 lifecycle get/list`` reads it, and it is taken through configure,
+activate, deactivate, cleanup and shutdown: the muscle node by ``ros2 lifecycle set``,
+the others by the change_state service that command calls. A parameter file the node
+cannot be built from fails configure, with the reason in its log and on /diagnostics,
+and the node stays unconfigured until a good one is loaded. The ros2 command line comes
+from the workplace's shared/ros2cli (test_ros2cli.py's fixture): without it the tests
+skip, saying why.
 """
 
 import time
@@ -13,7 +15,8 @@ import time
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from lifecycle_msgs.srv import GetState
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 
 from rostest_support import CONFIG, EXECUTABLE, TIMEOUT, NodeProcess
 from test_ros2cli import ros2  # noqa: F401 (the fixture cli stands on)
@@ -61,46 +64,63 @@ def lifecycle(cli, command: str):
     return result
 
 
-def state(cli, name: str) -> str:
-    """The node's lifecycle state, as ``ros2 lifecycle get`` prints it."""
-    return lifecycle(cli, f'get {name}').stdout.strip()
-
-
 def service_state(probe, name: str) -> str:
     """The node's lifecycle state from its ``get_state`` service, as the CLI prints it."""
     current = probe.call(GetState, f'{name}/get_state', GetState.Request()).current_state
     return f'{current.label} [{current.id}]'
 
 
-def wait_for_node(cli, name: str) -> None:
-    """Until the node's lifecycle services answer (a fresh process's discovery)."""
+def wait_for_node(cli, name: str) -> str:
+    """Until the node's lifecycle services answer (a fresh process's discovery).
+
+    Returns its state as ``ros2 lifecycle get`` first printed it.
+    """
     end = time.monotonic() + TIMEOUT
     while True:
         result = ask(cli, f'get {name}')
         if result.returncode == 0 and result.stdout.strip():
-            return
+            return result.stdout.strip()
         if time.monotonic() > end:
             pytest.fail(f'{name} did not answer ros2 lifecycle get: '
                         f'{result.stdout}{result.stderr}')
 
 
+#: The round trip: each transition and the state after it.
+ROUND_TRIP = (('configure', 'inactive [2]'), ('activate', 'active [3]'),
+              ('deactivate', 'inactive [2]'), ('cleanup', 'unconfigured [1]'),
+              ('configure', 'inactive [2]'), ('activate', 'active [3]'),
+              ('shutdown', 'finalized [4]'))
+#: Transition ids by the CLI's labels (shutdown from active: lifecycle_msgs' own id).
+TRANSITIONS = {'configure': Transition.TRANSITION_CONFIGURE,
+               'activate': Transition.TRANSITION_ACTIVATE,
+               'deactivate': Transition.TRANSITION_DEACTIVATE,
+               'cleanup': Transition.TRANSITION_CLEANUP,
+               'shutdown': Transition.TRANSITION_ACTIVE_SHUTDOWN}
+
+
 @pytest.mark.parametrize('executable', list(NODES))
-def test_the_lifecycle_round_trip_with_the_real_cli(cli, probe, executable):
+def test_the_lifecycle_round_trip_with_the_real_cli_on_each_node(cli, probe, executable):
+    # Every node: the CLI's get and list, then the round trip. The CLI's set calls the
+    # node's change_state service, which all four serve from one base class
+    # (sfm_ros.node_support.ModelNode): the muscle node takes it through the CLI, the
+    # others through that service, as the CLI would (each CLI call is a process of its
+    # own, 1-2 s of CPU); each node's own hooks run either way.
     namespace = f'/lifecycle_{executable}'
     name = f'{namespace}/{executable}'
     node = start(executable, namespace)
     try:
-        wait_for_node(cli, name)
-        assert state(cli, name) == 'unconfigured [1]'
+        assert wait_for_node(cli, name) == 'unconfigured [1]'
         transitions = lifecycle(cli, f'list {name}').stdout
         assert 'configure [1]' in transitions and 'shutdown [5]' in transitions
-        for transition, after in (('configure', 'inactive [2]'), ('activate', 'active [3]'),
-                                  ('deactivate', 'inactive [2]'),
-                                  ('cleanup', 'unconfigured [1]'),
-                                  ('configure', 'inactive [2]'), ('activate', 'active [3]'),
-                                  ('shutdown', 'finalized [4]')):
-            result = lifecycle(cli, f'set {name} {transition}')
-            assert 'Transitioning successful' in result.stdout, (transition, result.stdout)
+        for transition, after in ROUND_TRIP:
+            if executable == 'muscle_node':
+                result = lifecycle(cli, f'set {name} {transition}')
+                assert 'Transitioning successful' in result.stdout, (transition, result.stdout)
+            else:
+                request = ChangeState.Request(transition=Transition(
+                    id=TRANSITIONS[transition]))
+                assert probe.call(ChangeState, f'{name}/change_state', request).success, \
+                    transition
             # the state after it from the node's get_state service, as the CLI's get reads
             # it (the CLI's get is tested above): a CLI start less per transition
             assert service_state(probe, name) == after, transition
@@ -129,7 +149,7 @@ def test_a_bad_file_fails_configure_with_the_reason_and_a_good_one_configures(
         cli(f'ros2 param load --timeout 10 {name} {bad_file}')
         result = ask(cli, f'set {name} configure')
         assert 'Transitioning failed' in result.stdout + result.stderr, result.stdout
-        assert state(cli, name) == 'unconfigured [1]'
+        assert service_state(probe, name) == 'unconfigured [1]'
 
         def said():
             return any(s.name == name and 'configure failed' in s.message
@@ -141,7 +161,7 @@ def test_a_bad_file_fails_configure_with_the_reason_and_a_good_one_configures(
         cli(f'ros2 param load --timeout 10 {name} {CONFIG}')
         result = lifecycle(cli, f'set {name} configure')
         assert 'Transitioning successful' in result.stdout
-        assert state(cli, name) == 'inactive [2]'
+        assert service_state(probe, name) == 'inactive [2]'
     finally:
         code, output = node.stop()
     assert code == 0, output
