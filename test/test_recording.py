@@ -70,28 +70,33 @@ def bag(tmp_path_factory):
     return path
 
 
-def test_twenty_hidden_muscles_are_found_within_two_standard_errors(tmp_path, prototype):
+def test_twenty_hidden_muscles_are_found_within_two_standard_errors(prototype):
     # each level held 1.5 s (22.5 s a recording, where seed 0's has 4 s): a window is
     # the last 1 s quiet (RecordingOptions.quiet_time) or more, and the standard errors
-    # follow the samples; 100 s of the suite's 18 min at 4 s
+    # follow the samples. The samples go to the windows as read_series aligns them (one
+    # clock, nothing unmatched), not through a file: the file's round trip is seed 0's
+    # (the bag fixture's tests), and it was a third of this test's 23 s
     inside = 0
     for seed in range(20):
-        hidden, *samples = rig(seed, hold=1.5)
-        path = tmp_path / f'seed{seed}.mcap'
-        write_recording(path, *samples)
-        _, windows = read_windows(path)
+        hidden, time, pressure, length, force = rig(seed, hold=1.5)
+        series = recording.Series(time, pressure, length, force, 0, 3 * time.size)
+        windows = quasi_static_windows(series)
         assert windows.pressure.size == len(LEVELS)
         fit = calibrate(prototype, windows.measurements(), errors=windows.force_errors())
         z = np.abs(np.array([fit.rubber_stiffness, fit.fibre_stiffness]) - products(hidden)) / (
             np.array([fit.rubber_stiffness_std, fit.fibre_stiffness_std]))
         inside += bool(np.all(z <= 2.0))
-        path.unlink()
     assert inside >= 18
 
 
 def test_the_windows_are_the_staircase_levels_in_order_with_their_branches(bag):
     series, windows = read_windows(bag)
     assert series.messages == 3 * 60001 and series.unmatched == 0
+    # the file holds the samples as they were simulated (the twenty muscles' test goes
+    # from the samples to the windows without one)
+    _, *samples = rig(0)
+    for read, written in zip(series[:4], samples):
+        np.testing.assert_allclose(read, written, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(windows.pressure, LEVELS, rtol=1e-5)
     assert list(windows.inflation) == [True] * 8 + [False] * 7
     # each window inside its level's hold, after the step settled, and most of it
