@@ -198,11 +198,15 @@ def sample_by_sample(lengths, reference):
     """Match each published length to the next sample of ``reference`` within 1e-6 m.
 
     At most 50 samples on (a lost message skips samples); a length with no such sample
-    fails the test. Returns (the last matched index, how many messages matched past 0).
+    fails the test, but where fewer than 50 are left: messages lost there can carry the
+    stream past the reference's end. Returns (the last matched index, how many messages
+    matched past 0).
     """
     index, matched = 0, 0
     for message in lengths:
         ahead = np.flatnonzero(np.abs(reference[index:index + 50] - message.data) < 1e-6)
+        if not ahead.size and index + 50 >= len(reference):
+            break
         assert ahead.size, (matched, index, message.data, reference[index:index + 3])
         index += int(ahead[0])
         matched += index > 0
