@@ -28,6 +28,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 from rclpy.logging import LoggingSeverity
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
@@ -179,6 +180,24 @@ class ModelNode(LifecycleNode):
         self._rejected = None      # the last target refused and why, until one is served
         for setting in settings:
             self.declare_parameter(setting.name, setting.default, setting_descriptor(setting))
+
+    def create_publisher(self, *args, event_callbacks=None, **kwargs):
+        """rclpy's, without its default QoS event handlers where none are given.
+
+        rclpy gives every publisher and subscription two handlers (incompatible QoS,
+        incompatible type) that only log; each is a waitable that the default executor
+        adds to its wait set again for every message it takes: on the joint node's 24
+        they were over half of a message's wait-set time. The peer of each topic (an
+        rclpy or rclcpp node, ``ros2 topic echo`` or ``pub``) logs the same mismatch
+        with its own default handlers.
+        """
+        return super().create_publisher(*args, event_callbacks=event_callbacks or (
+            PublisherEventCallbacks(use_default_callbacks=False)), **kwargs)
+
+    def create_subscription(self, *args, event_callbacks=None, **kwargs):
+        """rclpy's, without its default QoS event handlers (:meth:`create_publisher`)."""
+        return super().create_subscription(*args, event_callbacks=event_callbacks or (
+            SubscriptionEventCallbacks(use_default_callbacks=False)), **kwargs)
 
     def guarded(self, callback, serves: bool = True, gated: bool = True):
         """``callback``, made unable to end the node.
