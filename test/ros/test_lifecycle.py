@@ -73,13 +73,16 @@ def service_state(probe, name: str) -> str:
 def wait_for_node(cli, name: str) -> str:
     """Until the node's lifecycle services answer (a fresh process's discovery).
 
-    Returns its state as ``ros2 lifecycle get`` first printed it.
+    Returns its state as ``ros2 lifecycle get`` first printed it: its last line (Fast
+    DDS can print an error of its shared-memory transport on stdout before it, as a CI
+    run on three workers saw: "Failed init_port fastrtps_port7007: open_and_lock_file
+    failed", the call answered all the same).
     """
     end = time.monotonic() + TIMEOUT
     while True:
         result = ask(cli, f'get {name}')
         if result.returncode == 0 and result.stdout.strip():
-            return result.stdout.strip()
+            return result.stdout.strip().splitlines()[-1]
         if time.monotonic() > end:
             pytest.fail(f'{name} did not answer ros2 lifecycle get: '
                         f'{result.stdout}{result.stderr}')
