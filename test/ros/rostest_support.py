@@ -1,5 +1,6 @@
 """Helpers of the ROS tests: the node as its own process, a probe node, its inputs."""
 
+import hashlib
 import math
 import os
 import shutil
@@ -199,21 +200,46 @@ def _same(a, b):
 
 # -- the ros2 command line, built from the workplace's sources ---------------------------
 
-#: The workplace's sources of the ros2 command line, and where this clone builds them.
+#: The workplace's sources of the ros2 command line.
 ROS2CLI_SOURCES = Path(os.environ.get('SFM_SHARED', ROOT.parent / 'shared')) / 'ros2cli'
-ROS2CLI_BUILT = ROOT / '.venv' / 'ros2cli'
+
+
+def _ros2cli_home() -> Path:
+    """Where the ros2 command line is built: once per machine, for every clone.
+
+    The build (2 min of CPU) depends on the sources, the pinned packages it installs
+    (requirements.txt, constraints.txt), the wheels' repair it runs and the interpreter,
+    not on a clone: it goes to the user's cache (``$XDG_CACHE_HOME`` or ``~/.cache``),
+    under a name drawn from those, so a clone with other pins builds its own. env.sh
+    finds the clone's package through SFM_CHECKOUT.
+    """
+    digest = hashlib.sha256(sys.version.encode())
+    for path in (sorted(ROS2CLI_SOURCES.glob('*')) if ROS2CLI_SOURCES.is_dir() else []) + [
+            ROOT / 'requirements.txt', ROOT / 'constraints.txt',
+            ROOT / 'scripts' / 'fix_ros_wheels.py']:
+        if path.is_file():
+            digest.update(path.name.encode() + path.read_bytes())
+    cache = Path(os.environ.get('XDG_CACHE_HOME') or Path.home() / '.cache')
+    return cache / 'sfm' / f'ros2cli-{digest.hexdigest()[:16]}'
+
+
+ROS2CLI_BUILT = _ros2cli_home()
 _ros2cli_build = {}
 
 
 def start_ros2cli_build() -> None:
-    """Start the build of shared/ros2cli into .venv/ros2cli in the background, if due."""
+    """Start the build of shared/ros2cli (:data:`ROS2CLI_BUILT`) in the background, if due."""
     if _ros2cli_build or not (ROS2CLI_SOURCES / 'build.sh').exists() \
             or not (ROOT / '.venv' / 'bin' / 'python').exists() \
             or (ROS2CLI_BUILT / '.done').exists():
         return
     log = tempfile.TemporaryFile(mode='w+')
+    # at a low priority: its 2 min of CPU then fill what the tests leave idle (they
+    # mostly wait on the middleware) instead of slowing the ones that stream in real time;
+    # the tests that need it come last
+    nice = [shutil.which('nice'), '-n', '10'] if shutil.which('nice') else []
     _ros2cli_build['process'] = subprocess.Popen(
-        ros2cli_build_command(), stdout=log, stderr=subprocess.STDOUT, text=True)
+        nice + ros2cli_build_command(), stdout=log, stderr=subprocess.STDOUT, text=True)
     _ros2cli_build['log'] = log
 
 

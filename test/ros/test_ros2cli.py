@@ -1,8 +1,9 @@
 """The README's ROS commands, run through the real ros2 command line as users type them.
 
 ros2cli, launch and launch_ros are not on PyPI: the workplace's shared/ros2cli holds
-their Jazzy sources and a build script, which this module runs once (into
-.venv/ros2cli/, reused while it is there). Where that folder is absent (a clone outside
+their Jazzy sources and a build script, which this module runs once a machine (into
+the user's cache, ~/.cache/sfm/ros2cli-*, by rostest_support.ROS2CLI_BUILT, reused
+while it is there). Where that folder is absent (a clone outside
 this workplace), or the clone has no .venv/ to build it over, the tests skip, saying
 why. The numbers the commands print are checked against the core.
 """
