@@ -173,16 +173,22 @@ class Inputs:
         """Publish only a length (the pressure stays); return the new state."""
         return self._send(None, length)
 
+    def publish(self, gauge, length):
+        """Publish a length and a gauge pressure now (either None: not sent), not waiting.
+
+        For a test that keeps the inputs fresh while it waits on something else.
+        """
+        if length is not None:
+            self.length.publish(Float64(data=length))
+        if gauge is not None:
+            reading = gauge + AMBIENT if self.reference == 'absolute' else gauge
+            self.pressure.publish(FluidPressure(fluid_pressure=reading))
+
     def _send(self, gauge, length):
         first = len(self.states)
-        reading = None if gauge is None else (
-            gauge + AMBIENT if self.reference == 'absolute' else gauge)
 
         def publish():
-            if length is not None:
-                self.length.publish(Float64(data=length))
-            if reading is not None:
-                self.pressure.publish(FluidPressure(fluid_pressure=reading))
+            self.publish(gauge, length)
 
         def arrived():
             return len(self.states) > first and all((
@@ -237,9 +243,10 @@ def start_ros2cli_build() -> None:
     # at a low priority: its 2 min of CPU then fill what the tests leave idle (they
     # mostly wait on the middleware) instead of slowing the ones that stream in real time;
     # the tests that need it come last
-    nice = [shutil.which('nice'), '-n', '10'] if shutil.which('nice') else []
-    _ros2cli_build['process'] = subprocess.Popen(
-        nice + ros2cli_build_command(), stdout=log, stderr=subprocess.STDOUT, text=True)
+    nice = shutil.which('nice')
+    command = ([nice, '-n', '10'] if nice else []) + ros2cli_build_command()
+    _ros2cli_build['process'] = subprocess.Popen(command, stdout=log,
+                                                 stderr=subprocess.STDOUT, text=True)
     _ros2cli_build['log'] = log
 
 

@@ -43,8 +43,7 @@ def test_a_refused_force_target_warns_with_it_until_a_good_one(probe, ros_contex
 
         def keep(value):
             def publish():     # the inputs kept fresh, the target sent again
-                inputs.length.publish(Float64(data=0.095))
-                inputs.pressure.publish(FluidPressure(fluid_pressure=AMBIENT + 2e5))
+                inputs.publish(2e5, 0.095)
                 target.publish(Float64(data=value))
             return publish
         inputs.send(2e5, 0.095)
@@ -77,8 +76,7 @@ def test_a_stale_length_error_clears_on_the_first_fresh_length(probe, ros_contex
                        again=lambda: target.publish(Float64(data=150.0)))
 
         def fresh():                # fresh inputs, and no target
-            inputs.length.publish(Float64(data=0.095))
-            inputs.pressure.publish(FluidPressure(fluid_pressure=AMBIENT + 2e5))
+            inputs.publish(2e5, 0.095)
         # the stale ERROR clears on fresh inputs alone; the vent the stale length sent
         # stays said (WARN) until a command goes out again (docs/nodes.md, the safe state)
         probe.wait_for(says(diagnostics, name, WARN, '(vent) sent'),

@@ -234,17 +234,12 @@ def test_diagnostics_report_ok_then_error(muscle_node, probe):
     def held(gauge, length):
         # the inputs sent again while the test waits: the diagnostic comes at 1 Hz and an
         # input sent once is stale after input_timeout (1 s), which is a WARN of its own
-        def again():
-            inputs.length.publish(Float64(data=length))
-            inputs.pressure.publish(FluidPressure(fluid_pressure=AMBIENT + gauge))
-        return again
+        return lambda: inputs.publish(gauge, length)
 
     def served_at(gauge, length):
-        send = held(gauge, length)
-
         def again():
             targets.publish(Float64(data=150.0))
-            send()
+            inputs.publish(gauge, length)
         return again
 
     targets = probe.connected(probe.create_publisher(Float64, f'{NS}/force_target',
