@@ -19,18 +19,23 @@ from sfm_core.plant import kernel as plant_kernel
 STORED = Path(__file__).with_name('data') / 'prototype_40_digits.json'
 
 
+def pytest_configure(config):
+    """A SIGINT ignored by the suite's process is Ctrl-C's default again, as a terminal's.
+
+    A shell starts a background job without job control with SIGINT ignored, every
+    process it starts inherits that, and the tests that stop a command or a node with
+    Ctrl-C would see it run on. (Each pytest-xdist worker runs this hook too.)
+    """
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def pytest_sessionstart(session):
     """Refuse to test mypyc's build of the kernel where it is older than its source.
 
     Python imports a compiled module before the source beside it, so an edit of the
-    kernel would go untested until scripts/setup compiles it again. A SIGINT ignored
-    by the suite's process is Ctrl-C's default again, as a terminal's: a shell starts a
-    background job without job control with SIGINT ignored, every process it starts
-    inherits that, and the tests that stop a command or a node with Ctrl-C would see
-    it run on.
+    kernel would go untested until scripts/setup compiles it again.
     """
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
     for module in (equilibrium, kernel, joint_kernel, plant_kernel):
         built = Path(module.__file__)
         source = built.with_name(module.__name__.rsplit('.', 1)[-1] + '.py')
